@@ -1,0 +1,30 @@
+"""mjx_ctrl: robosuite's arm controllers as pure JAX functions over MJX state.
+
+Quick use::
+
+    import mjx_ctrl
+    from mujoco import mjx
+    mj = mjx_ctrl.models.panda()
+    arm = mjx_ctrl.Arm.from_model(mj, site=mjx_ctrl.models.PANDA_SITE, joints=mjx_ctrl.models.PANDA_ARM_JOINTS,
+                                  base_site=mjx_ctrl.models.PANDA_BASE_SITE)
+    ctrl = mjx_ctrl.make("OSC_POSE", arm)
+    m = mjx.put_model(mj); d = mjx.fwd_velocity(m, mjx.fwd_position(m, mjx.make_data(m)))
+    state = ctrl.init(m, d)
+    state = ctrl.set_goal(state, m, d, action)   # (ctrl.action_dim,)
+    tau, state = ctrl.torque(state, m, d)
+"""
+
+from mjx_ctrl import _xla_cpu
+
+_xla_cpu.configure()
+
+from mjx_ctrl import compat, interpolators, models, rotations  # noqa: E402
+from mjx_ctrl.arm import Arm, ArmState, read as read_arm  # noqa: E402
+from mjx_ctrl.base import Controller, nums2array, scale_action  # noqa: E402
+from mjx_ctrl.factory import NAMES, from_config, make  # noqa: E402
+
+__all__ = [
+    "Arm", "ArmState", "Controller", "NAMES", "compat", "from_config", "interpolators", "make", "models",
+    "nums2array", "read_arm", "rotations", "scale_action",
+]
+__version__ = "0.1.0"

@@ -1,0 +1,145 @@
+"""The controlled substep loop: robosuite's ``env.step`` ordering in MJX, one smooth-dynamics pass per substep.
+
+robosuite, per policy step (20 Hz) and 25 physics substeps (2 ms)::
+
+    for i in range(25):
+        mj_step1                      # fwd_position + fwd_velocity
+        if i == 0: set_goal(action)   # goals held for the whole policy step
+        ctrl = clip(torque(), ctrlrange)
+        mj_step2                      # actuation, acceleration, constraint solve, integration
+
+Here the ``mjx.Data`` carried between calls is always *prepared*: ``fwd_position`` + ``fwd_velocity``
+have run for its current ``qpos``/``qvel`` (call :func:`prepare` after writing them, e.g. on reset).
+Each substep then computes torques from it, runs the rest of the step, and prepares the next state,
+so the smooth dynamics run exactly once per substep (``mjx.forward`` + ``mjx.step`` would run twice).
+
+A :class:`Stack` is the tuple of controllers acting in one world (an arm, its gripper, a second arm, ...);
+its action is their actions concatenated in order (robosuite's composite layout: arm, then gripper).
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple, Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from mujoco import mjx
+
+
+class Stack(NamedTuple):
+    """Controllers acting in one world, with their action slices (static)."""
+
+    controllers: tuple
+
+    @classmethod
+    def of(cls, *controllers) -> "Stack":
+        if not controllers:
+            raise ValueError("controllers: need at least one controller")
+        acts = [a for c in controllers for a in c.arm.actuator_idx]
+        if len(set(acts)) != len(acts):
+            raise ValueError("controllers: two controllers drive the same actuator")
+        return cls(tuple(controllers))
+
+    @property
+    def action_dim(self) -> int:
+        return sum(c.action_dim for c in self.controllers)
+
+    @property
+    def action_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        lo = np.concatenate([c.action_limits[0] for c in self.controllers])
+        hi = np.concatenate([c.action_limits[1] for c in self.controllers])
+        return lo, hi
+
+    def split(self, action: jnp.ndarray) -> list[jnp.ndarray]:
+        action = jnp.asarray(action)
+        if action.shape != (self.action_dim,):
+            raise ValueError(f"action: expected shape ({self.action_dim},), got {action.shape}")
+        out, i = [], 0
+        for c in self.controllers:
+            out.append(action[i : i + c.action_dim])
+            i += c.action_dim
+        return out
+
+
+def prepare(m: mjx.Model, d: mjx.Data, sensors: bool = False) -> mjx.Data:
+    """``fwd_position`` + ``fwd_velocity`` (robosuite's ``mj_step1``), plus position/velocity sensors."""
+    d = mjx.fwd_position(m, d)
+    if sensors:
+        d = mjx.sensor_pos(m, d)
+    d = mjx.fwd_velocity(m, d)
+    if sensors:
+        d = mjx.sensor_vel(m, d)
+    return d
+
+
+def _has_constraints(d: mjx.Data) -> bool:
+    efc = getattr(getattr(d, "_impl", None), "efc_J", None)
+    return efc is None or efc.size > 0
+
+
+def finish(m: mjx.Model, d: mjx.Data, sensors: bool = False) -> mjx.Data:
+    """The rest of ``mj_step`` after ``ctrl`` is set (robosuite's ``mj_step2``): actuation, acceleration,
+    constraint solve, integration. Euler and implicitfast integrators are supported."""
+    d = mjx.fwd_actuation(m, d)
+    d = mjx.fwd_acceleration(m, d)
+    if _has_constraints(d):
+        d = mjx.solve(m, d)
+        if sensors:
+            d = mjx.sensor_acc(m, d)
+    else:
+        d = d.replace(qacc=d.qacc_smooth)
+    integrator = int(m.opt.integrator)
+    if integrator == int(mjx.IntegratorType.EULER):
+        return mjx.euler(m, d)
+    if integrator == int(mjx.IntegratorType.IMPLICITFAST):
+        return mjx.implicit(m, d)
+    raise ValueError("integrator: the controlled loop supports Euler and implicitfast (RK4 re-runs forward)")
+
+
+def init(m: mjx.Model, d: mjx.Data, stack: Stack, sensors: bool = False) -> tuple[mjx.Data, tuple]:
+    """Prepares ``d`` and builds every controller's state at it (robosuite: controllers built at reset)."""
+    d = prepare(m, d, sensors)
+    return d, tuple(c.init(m, d) for c in stack.controllers)
+
+
+def apply_torques(m: mjx.Model, d: mjx.Data, stack: Stack, states: tuple) -> tuple[mjx.Data, tuple]:
+    """Every controller's torque, clipped to ctrlrange and written into ``d.ctrl``."""
+    ctrl = d.ctrl
+    new_states = []
+    for c, s in zip(stack.controllers, states):
+        tau, s = c.torque(s, m, d)
+        ctrl = ctrl.at[np.asarray(c.arm.actuator_idx)].set(c.torque_to_ctrl(tau).astype(ctrl.dtype))
+        new_states.append(s)
+    return d.replace(ctrl=ctrl), tuple(new_states)
+
+
+def substep(m: mjx.Model, d: mjx.Data, stack: Stack, states: tuple, sensors: bool = False):
+    """One physics substep of a prepared ``d``: torques -> ctrl -> step -> prepare."""
+    d, states = apply_torques(m, d, stack, states)
+    d = finish(m, d, sensors)
+    return prepare(m, d, sensors), states
+
+
+def policy_step(
+    m: mjx.Model, d: mjx.Data, stack: Stack, states: tuple, action: jnp.ndarray, substeps: int = 25,
+    sensors: bool = False,
+) -> tuple[mjx.Data, tuple]:
+    """One policy step: ``set_goal`` on the prepared state, then ``substeps`` controlled substeps."""
+    states = tuple(c.set_goal(s, m, d, a) for c, s, a in zip(stack.controllers, states, stack.split(action)))
+
+    def body(carry, _):
+        d_, s_ = carry
+        return substep(m, d_, stack, s_, sensors), None
+
+    (d, states), _ = jax.lax.scan(body, (d, states), None, length=substeps)
+    return d, states
+
+
+def substeps_per_policy_step(m: Any, policy_freq: float = 20.0) -> int:
+    """robosuite's ``int(control_timestep / model_timestep)`` (truncating: pick a dividing frequency)."""
+    dt = float(m.opt.timestep)
+    n = int((1.0 / policy_freq) / dt + 1e-9)
+    if n < 1:
+        raise ValueError(f"policy_freq: {policy_freq} Hz is faster than the physics ({1 / dt} Hz)")
+    return n

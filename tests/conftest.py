@@ -1,0 +1,101 @@
+"""Shared test helpers: float64/float32 switching and the replay of robosuite fixtures through MJX."""
+
+import contextlib
+import functools
+import json
+import os
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from mujoco import mjx
+
+import mjx_ctrl
+from mjx_ctrl import models, sim
+
+FIXTURES = os.path.join(os.path.dirname(__file__), "fixtures", "robosuite")
+
+
+@contextlib.contextmanager
+def precision(dtype: str):
+    """``"float64"`` or ``"float32"`` for the enclosed block (jax's x64 flag)."""
+    old = jax.config.jax_enable_x64
+    jax.config.update("jax_enable_x64", dtype == "float64")
+    try:
+        yield
+    finally:
+        jax.config.update("jax_enable_x64", old)
+
+
+def load_case(name):
+    z = np.load(os.path.join(FIXTURES, name))
+    meta = json.loads(str(z["meta_json"]))
+    return meta, {k: z[k] for k in z.files if k != "meta_json"}
+
+
+def case_names():
+    with open(os.path.join(FIXTURES, "index.json")) as f:
+        idx = json.load(f)
+    entries = idx["cases"] if isinstance(idx, dict) else idx
+    return [e["file"] if isinstance(e, dict) else e for e in entries]
+
+
+@functools.lru_cache(maxsize=None)
+def panda_arm(base_pos=None, base_quat=None):
+    mj = models.panda(base_pos=base_pos, base_quat=base_quat)
+    arm = mjx_ctrl.Arm.from_model(mj, site=models.PANDA_SITE, joints=models.PANDA_ARM_JOINTS,
+                                  base_site=models.PANDA_BASE_SITE)
+    grip = mjx_ctrl.Arm.from_model(mj, site=None, joints=models.PANDA_GRIPPER_JOINTS)
+    return mj, arm, grip
+
+
+def replay(ctrl, m, data, substeps, goal_update_mode="achieved", gripper=None):
+    """Replays recorded states through ``ctrl``: set_goal on substep 0 of each policy step, torque every substep.
+
+    Returns ``(tau (C, T, n), grip_ctrl (C, T, 2) or None)``.
+    """
+    d0 = mjx.make_data(m)
+
+    def one(init_qpos, init_qvel, qpos, qvel, action, grip_action):
+        d = sim.prepare(m, d0.replace(qpos=init_qpos, qvel=init_qvel))
+        s = ctrl.init(m, d)
+        if goal_update_mode != "achieved":
+            s = ctrl.set_goal_update_mode(s, goal_update_mode)
+        gs = gripper.init(m, d) if gripper is not None else None
+
+        def body(carry, t):
+            s, gs = carry
+            d = sim.prepare(m, d0.replace(qpos=qpos[t], qvel=qvel[t]))
+            first = t % substeps == 0
+            p = t // substeps
+            s = jax.lax.cond(first, lambda: ctrl.set_goal(s, m, d, action[p]), lambda: s)
+            tau, s = ctrl.torque(s, m, d)
+            g = jnp.zeros(2, tau.dtype)
+            if gripper is not None:
+                gs = jax.lax.cond(first, lambda: gripper.set_goal(gs, m, d, grip_action[p]), lambda: gs)
+                g, gs = gripper.torque(gs, m, d)
+            return (s, gs), (tau, g)
+
+        _, (tau, g) = jax.lax.scan(body, (s, gs), jnp.arange(qpos.shape[0]))
+        return tau, g
+
+    f = jax.jit(jax.vmap(one))
+    ga = data.get("grip_action", np.zeros(data["action"].shape[:2] + (1,)))
+    tau, g = f(data["init_qpos"], data["init_qvel"], data["qpos"], data["qvel"], data["action"], ga)
+    return np.asarray(tau), (np.asarray(g) if gripper is not None else None)
+
+
+def build(meta, **overrides):
+    """(controller, mjx.Model, gripper controller or None) for a fixture's config."""
+    mdl = meta["model"]
+    mj, arm, grip = panda_arm(tuple(mdl["base_pos"]), tuple(mdl["base_quat"]))
+    cfg = dict(meta["config"], **overrides)
+    ctrl = mjx_ctrl.from_config(cfg, arm, policy_freq=meta.get("policy_freq", 20))
+    g = mjx_ctrl.make("GRIP", grip) if meta.get("gripper") else None
+    return ctrl, mjx.put_model(mj), g
+
+
+@pytest.fixture(scope="session")
+def panda():
+    return panda_arm()
