@@ -50,23 +50,39 @@ def panda_arm(base_pos=None, base_quat=None):
     return mj, arm, grip
 
 
+_PREPARE = {}
+
+
+def _prepare_fn(m):
+    if id(m) not in _PREPARE:
+        d0 = mjx.make_data(m)
+        _PREPARE[id(m)] = jax.jit(jax.vmap(jax.vmap(lambda q, v: sim.prepare(m, d0.replace(qpos=q, qvel=v)))))
+    return _PREPARE[id(m)]
+
+
+def prepared(m, qpos, qvel):
+    """Recorded states (C, T, nq)/(C, T, nv) -> prepared mjx.Data with leading (C, T) axes (one compile per shape)."""
+    return _prepare_fn(m)(jnp.asarray(qpos), jnp.asarray(qvel))
+
+
 def replay(ctrl, m, data, substeps, goal_update_mode="achieved", gripper=None):
     """Replays recorded states through ``ctrl``: set_goal on substep 0 of each policy step, torque every substep.
 
-    Returns ``(tau (C, T, n), grip_ctrl (C, T, 2) or None)``.
+    The recorded state at t=0 is the state robosuite built the controller at. Returns
+    ``(tau (C, T, n), grip_ctrl (C, T, 2) or None)``.
     """
-    d0 = mjx.make_data(m)
+    ds = prepared(m, data["qpos"], data["qvel"])
 
-    def one(init_qpos, init_qvel, qpos, qvel, action, grip_action):
-        d = sim.prepare(m, d0.replace(qpos=init_qpos, qvel=init_qvel))
-        s = ctrl.init(m, d)
+    def one(d_t, action, grip_action):
+        d_first = jax.tree.map(lambda x: x[0], d_t)
+        s = ctrl.init(m, d_first)
         if goal_update_mode != "achieved":
             s = ctrl.set_goal_update_mode(s, goal_update_mode)
-        gs = gripper.init(m, d) if gripper is not None else None
+        gs = gripper.init(m, d_first) if gripper is not None else None
 
-        def body(carry, t):
+        def body(carry, x):
             s, gs = carry
-            d = sim.prepare(m, d0.replace(qpos=qpos[t], qvel=qvel[t]))
+            t, d = x
             first = t % substeps == 0
             p = t // substeps
             s = jax.lax.cond(first, lambda: ctrl.set_goal(s, m, d, action[p]), lambda: s)
@@ -77,12 +93,12 @@ def replay(ctrl, m, data, substeps, goal_update_mode="achieved", gripper=None):
                 g, gs = gripper.torque(gs, m, d)
             return (s, gs), (tau, g)
 
-        _, (tau, g) = jax.lax.scan(body, (s, gs), jnp.arange(qpos.shape[0]))
+        T = data["qpos"].shape[1]
+        _, (tau, g) = jax.lax.scan(body, (s, gs), (jnp.arange(T), d_t))
         return tau, g
 
-    f = jax.jit(jax.vmap(one))
     ga = data.get("grip_action", np.zeros(data["action"].shape[:2] + (1,)))
-    tau, g = f(data["init_qpos"], data["init_qvel"], data["qpos"], data["qvel"], data["action"], ga)
+    tau, g = jax.jit(jax.vmap(one))(ds, jnp.asarray(data["action"]), jnp.asarray(ga))
     return np.asarray(tau), (np.asarray(g) if gripper is not None else None)
 
 
@@ -93,7 +109,17 @@ def build(meta, **overrides):
     cfg = dict(meta["config"], **overrides)
     ctrl = mjx_ctrl.from_config(cfg, arm, policy_freq=meta.get("policy_freq", 20))
     g = mjx_ctrl.make("GRIP", grip) if meta.get("gripper") else None
-    return ctrl, mjx.put_model(mj), g
+    return ctrl, _put(mj), g
+
+
+_MODELS = {}
+
+
+def _put(mj):
+    key = (id(mj), jax.config.jax_enable_x64)
+    if key not in _MODELS:
+        _MODELS[key] = mjx.put_model(mj)
+    return _MODELS[key]
 
 
 @pytest.fixture(scope="session")
