@@ -58,31 +58,36 @@ def _demo(args) -> int:
         return jnp.linalg.norm(tp - p), jnp.linalg.norm(rotations.mat_to_axis_angle(tr @ r.T))
 
     @jax.jit
-    def rollout(tp, tr):
-        d, states = jax.vmap(lambda _: sim.init(m, d0, stack))(jnp.arange(B))
+    def reset():
+        return jax.vmap(lambda _: sim.init(m, d0, stack))(jnp.arange(B))
 
-        def one(carry, _):
-            d, states = carry
-            a = jax.vmap(policy)(d, tp, tr)
-            d, states = jax.vmap(lambda d, s, a: sim.policy_step(m, d, stack, s, a, n_sub))(d, states, a)
-            return (d, states), jax.vmap(errors)(d, tp, tr)
-
-        (d, _), errs = jax.lax.scan(one, (d, states), None, length=steps)
-        return d, errs
+    @jax.jit
+    def step(d, states, tp, tr):
+        a = jax.vmap(policy)(d, tp, tr)
+        d, states = jax.vmap(lambda d, s, a: sim.policy_step(m, d, stack, s, a, n_sub))(d, states, a)
+        return d, states, jax.vmap(errors)(d, tp, tr)
 
     print(f"mjx_ctrl demo: {B} Panda arms, OSC_POSE, {steps} policy steps x {n_sub} substeps of "
           f"{mj.opt.timestep * 1e3:.0f} ms, {jax.devices()[0].platform}, {d0.qpos.dtype}")
     t0 = time.time()
-    compiled = rollout.lower(target_pos, target_rot).compile()
+    d, states = reset()
+    d, states, _ = step(d, states, target_pos, target_rot)  # compiles; the timed run starts from reset
+    jax.block_until_ready(d.qpos)
     t_compile = time.time() - t0
+    d, states = reset()
+    jax.block_until_ready(d.qpos)
     t0 = time.time()
-    d, (pos_err, ori_err) = compiled(target_pos, target_rot)
-    jax.block_until_ready(pos_err)
+    pos_err, ori_err = [], []
+    for _ in range(steps):
+        d, states, (pe, oe) = step(d, states, target_pos, target_rot)
+        pos_err.append(pe)
+        ori_err.append(oe)
+    jax.block_until_ready(d.qpos)
     wall = time.time() - t0
-    pos_err, ori_err = np.asarray(pos_err), np.asarray(ori_err)
+    pos_err, ori_err = np.stack(pos_err), np.stack(ori_err)
     finite = bool(np.all(np.isfinite(np.asarray(d.qpos))))
     substeps = B * steps * n_sub
-    print(f"compile {t_compile:.1f} s, run {wall:.2f} s")
+    print(f"compile {t_compile:.1f} s (first policy step included), run {wall:.2f} s")
     print(f"final position error: median {np.median(pos_err[-1]) * 1e3:.2f} mm, "
           f"95% {np.percentile(pos_err[-1], 95) * 1e3:.2f} mm, max {pos_err[-1].max() * 1e3:.2f} mm")
     print(f"final orientation error: median {np.degrees(np.median(ori_err[-1])):.3f} deg, "
