@@ -54,10 +54,52 @@ _PREPARE = {}
 
 
 def _prepare_fn(m):
-    if id(m) not in _PREPARE:
+    key = ("cases", id(m), jax.config.jax_enable_x64)
+    if key not in _PREPARE:
         d0 = mjx.make_data(m)
-        _PREPARE[id(m)] = jax.jit(jax.vmap(jax.vmap(lambda q, v: sim.prepare(m, d0.replace(qpos=q, qvel=v)))))
-    return _PREPARE[id(m)]
+        _PREPARE[key] = jax.jit(jax.vmap(jax.vmap(lambda q, v: sim.prepare(m, d0.replace(qpos=q, qvel=v)))))
+    return _PREPARE[key]
+
+
+def prepare_batch(m, qpos, qvel):
+    """(B, nq)/(B, nv) states -> prepared mjx.Data with a leading batch axis (one compile per model and dtype)."""
+    key = ("batch", id(m), jax.config.jax_enable_x64)
+    if key not in _PREPARE:
+        d0 = mjx.make_data(m)
+        _PREPARE[key] = jax.jit(jax.vmap(lambda q, v: sim.prepare(m, d0.replace(qpos=q, qvel=v))))
+    return _PREPARE[key](jnp.asarray(qpos), jnp.asarray(qvel))
+
+
+_PHYSICS = {}
+
+
+def physics(m):
+    """The jitted rest of a substep after ``ctrl`` is written (finish + prepare), one compile per model and dtype."""
+    key = (id(m), jax.config.jax_enable_x64)
+    if key not in _PHYSICS:
+        _PHYSICS[key] = jax.jit(lambda d: sim.prepare(m, sim.finish(m, d)))
+    return _PHYSICS[key]
+
+
+def closed_loop(stack, m, d, actions, substeps=25):
+    """``sim.policy_step`` over ``actions`` (T, action_dim) as a Python loop of jitted pieces.
+
+    Same order as ``sim.policy_step`` (test_controllers checks the two agree), but the physics is
+    compiled once per model, so a test compiles only its controllers. ``d`` must be prepared.
+    Returns the final data and controller states.
+    """
+    init = jax.jit(lambda d: tuple(c.init(m, d) for c in stack.controllers))
+    goal = jax.jit(lambda st, d, a: tuple(c.set_goal(s, m, d, x) for c, s, x in zip(stack.controllers, st,
+                                                                                     stack.split(a))))
+    torques = jax.jit(lambda d, st: sim.apply_torques(m, d, stack, st))
+    step = physics(m)
+    states = init(d)
+    for a in jnp.asarray(actions):
+        states = goal(states, d, a)
+        for _ in range(substeps):
+            d, states = torques(d, states)
+            d = step(d)
+    return d, states
 
 
 def prepared(m, qpos, qvel):
@@ -112,7 +154,19 @@ def build(meta, **overrides):
     return ctrl, _put(mj), g
 
 
+@functools.lru_cache(maxsize=None)
+def ur5e_arm():
+    mj = models.ur5e()
+    return mj, mjx_ctrl.Arm.from_model(mj, site=models.UR5E_SITE, joints=models.UR5E_ARM_JOINTS,
+                                       base_site=models.UR5E_BASE_SITE)
+
+
 _MODELS = {}
+
+
+def put(mj):
+    """``mjx.put_model`` cached per model and dtype (so jitted helpers keyed on it are reused)."""
+    return _put(mj)
 
 
 def _put(mj):

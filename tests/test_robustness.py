@@ -8,29 +8,24 @@ from mujoco import mjx
 
 import mjx_ctrl
 from mjx_ctrl import models, sim
-from conftest import precision
+from conftest import panda_arm, prepare_batch, precision, put, ur5e_arm
 
 rng = np.random.default_rng(0)
 
 
 def _panda(ctrl_name="OSC_POSE", **kw):
-    mj = models.panda()
-    arm = mjx_ctrl.Arm.from_model(mj, site=models.PANDA_SITE, joints=models.PANDA_ARM_JOINTS,
-                                  base_site=models.PANDA_BASE_SITE)
+    mj, arm, _ = panda_arm()
     return mj, arm, mjx_ctrl.make(ctrl_name, arm, **kw)
 
 
 def _ur5e(ctrl_name="OSC_POSE", **kw):
-    mj = models.ur5e()
-    arm = mjx_ctrl.Arm.from_model(mj, site=models.UR5E_SITE, joints=models.UR5E_ARM_JOINTS,
-                                  base_site=models.UR5E_BASE_SITE)
+    mj, arm = ur5e_arm()
     return mj, arm, mjx_ctrl.make(ctrl_name, arm, **kw)
 
 
 def _eval(ctrl, m, d, actions):
-    """Batched: prepare, init, set_goal, one torque. d has a leading batch axis."""
+    """Batched: init, set_goal, one torque. ``d``: prepared, with a leading batch axis."""
     def one(d, a):
-        d = sim.prepare(m, d)
         s = ctrl.init(m, d)
         s = ctrl.set_goal(s, m, d, a)
         tau, _ = ctrl.torque(s, m, d)
@@ -39,8 +34,8 @@ def _eval(ctrl, m, d, actions):
 
 
 def _batch(m, qpos, qvel):
-    d0 = mjx.make_data(m)
-    return jax.vmap(lambda q, v: d0.replace(qpos=q, qvel=v))(jnp.asarray(qpos), jnp.asarray(qvel))
+    """Prepared data for (B, nq)/(B, nv) states (the MJX prepare is compiled once per model and dtype)."""
+    return prepare_batch(m, qpos, qvel)
 
 
 @pytest.mark.parametrize("dtype", ["float64", "float32"])
@@ -48,7 +43,7 @@ def test_batch_of_4096_equals_per_arm_results(dtype):
     """Per-arm gains and goals; float64 agrees to 1e-9, float32 to its stated tolerance 2e-3 (1 + |tau|)."""
     with precision(dtype):
         mj, arm, ctrl = _panda("OSC_POSE", uncouple_pos_ori=False)
-        m = mjx.put_model(mj)
+        m = put(mj)
         B = 4096
         qpos = np.zeros((B, mj.nq))
         qpos[:, :7] = np.asarray(models.PANDA_INIT_QPOS) + rng.normal(0, 0.3, (B, 7))
@@ -58,7 +53,6 @@ def test_batch_of_4096_equals_per_arm_results(dtype):
         kp = rng.uniform(50, 300, (B, 6))
 
         def one(d, a, kp):
-            d = sim.prepare(m, d)
             s = ctrl.set_goal(ctrl.init(m, d, kp=kp), m, d, a)
             return ctrl.torque(s, m, d)[0]
 
@@ -79,29 +73,27 @@ def test_batch_of_4096_equals_per_arm_results(dtype):
 @pytest.mark.parametrize("name", ["OSC_POSE", "OSC_POSITION", "IK_POSE"])
 def test_exact_singular_poses_give_finite_torques(dtype, name):
     with precision(dtype):
-        cases = []
         mj, arm, ctrl = _ur5e(name)
-        for q in models.UR5E_SINGULAR_QPOS.values():
-            cases.append((mj, ctrl, np.asarray(q)))
         mjp, armp, ctrlp = _panda(name)
         qp = np.zeros(mjp.nq)
         qp[:7] = models.PANDA_STRETCHED_QPOS
-        cases.append((mjp, ctrlp, qp))
-        for mj_, c, q in cases:
-            m = mjx.put_model(mj_)
-            qpos = np.zeros((2, mj_.nq))
-            qpos[:, : len(q)] = q
-            qvel = np.zeros((2, mj_.nv))
-            qvel[1, : c.arm.n] = 0.2
-            acts = np.stack([np.ones(c.action_dim) * 0.5, -np.ones(c.action_dim)])
+        for mj_, c, poses in ((mj, ctrl, list(models.UR5E_SINGULAR_QPOS.values())), (mjp, ctrlp, [qp])):
+            m = put(mj_)
+            # every pose at rest and moving, pushed towards and away from the singularity
+            qpos = np.zeros((2 * len(poses), mj_.nq))
+            for k, q in enumerate(poses):
+                qpos[2 * k: 2 * k + 2, : len(q)] = q
+            qvel = np.zeros((len(qpos), mj_.nv))
+            qvel[1::2, : c.arm.n] = 0.2
+            acts = np.tile(np.stack([np.ones(c.action_dim) * 0.5, -np.ones(c.action_dim)]), (len(poses), 1))
             tau = np.asarray(_eval(c, m, _batch(m, qpos, qvel), acts))
-            assert np.all(np.isfinite(tau)), (c.name, q, tau)
+            assert np.all(np.isfinite(tau)), (c.name, tau)
             assert np.all(np.abs(tau) < 1e7)
 
 
 def test_a_singular_arm_does_not_change_its_neighbours():
     mj, arm, ctrl = _ur5e("OSC_POSE")
-    m = mjx.put_model(mj)
+    m = put(mj)
     good = np.asarray(models.UR5E_INIT_QPOS)
     bad = np.asarray(models.UR5E_SINGULAR_QPOS["wrist"])
     qv = np.full((3, mj.nv), 0.1)
@@ -117,7 +109,7 @@ def test_a_singular_arm_does_not_change_its_neighbours():
                                   "IK_POSE"])
 def test_nan_and_inf_actions_never_produce_nan_torques(name):
     mj, arm, ctrl = _panda(name)
-    m = mjx.put_model(mj)
+    m = put(mj)
     q = np.zeros((3, mj.nq))
     q[:, :7] = models.PANDA_INIT_QPOS
     a = np.zeros((3, ctrl.action_dim), np.float32)
@@ -135,7 +127,7 @@ def test_nan_and_inf_actions_never_produce_nan_torques(name):
 
 def test_wrong_action_shape_fails_at_trace_time():
     mj, arm, ctrl = _panda("OSC_POSE")
-    m = mjx.put_model(mj)
+    m = put(mj)
     d = sim.prepare(m, mjx.make_data(m))
     s = ctrl.init(m, d)
     with pytest.raises(ValueError, match=r"OSC_POSE: action must have shape \(6,\)"):
