@@ -63,6 +63,7 @@ class OSC(base.Controller):
     uncouple_pos_ori: bool = True
     nullspace_kp: float = 10.0
     pinv_rtol: Optional[float] = None
+    pinv_method: str = "auto"
     quirks: compat.Quirks = compat.ROBOSUITE
 
     @property
@@ -293,7 +294,7 @@ class OSC(base.Controller):
         force = s.kp[:3] * (x_d - a.pos) + s.kd[:3] * (-(a.vel - v_b))
         moment = s.kp[3:] * e_o + s.kd[3:] * (-(a.omega - w_b))
         rtol = self.pinv_rtol if self.pinv_rtol is not None else opspace.default_rtol(a.M.dtype)
-        ops = opspace.opspace(a.M, a.J_full, rtol)
+        ops = opspace.opspace(a.M, a.J_full, rtol, self.pinv_method)
         if self.uncouple_pos_ori:
             wrench = jnp.concatenate([ops.lambda_pos @ force, ops.lambda_ori @ moment])
         else:
@@ -353,6 +354,8 @@ def make(arm: arm_lib.Arm, control_ori: bool = True, **kw) -> OSC:
         raise ValueError(f"site: {'OSC_POSE' if control_ori else 'OSC_POSITION'} needs an end-effector site")
     nullspace_kp = float(kw.pop("nullspace_kp", 10.0))
     base.check_nonneg(np.asarray([nullspace_kp]), "nullspace_kp")
+    pinv_method = kw.pop("pinv_method", "auto")
+    base.check_choice(pinv_method, ("auto", "eigh"), "pinv_method")
     ctrl = OSC(
         arm=arm,
         input_min=base.as_tuple(in_min),
@@ -378,6 +381,7 @@ def make(arm: arm_lib.Arm, control_ori: bool = True, **kw) -> OSC:
         uncouple_pos_ori=bool(kw.pop("uncouple_pos_ori", True)),
         nullspace_kp=nullspace_kp,
         pinv_rtol=kw.pop("pinv_rtol", None),
+        pinv_method=pinv_method,
         quirks=quirks,
     )
     return ctrl, kw

@@ -1,0 +1,308 @@
+"""mjx_ctrl throughput benchmarks: one command, a table, JSON and PNG plots.
+
+    python benchmarks/run.py                                   # CPU, the full set
+    python benchmarks/run.py --quick                           # small sizes, a minute or two
+    python benchmarks/run.py --robosuite-python .venv-robosuite/bin/python   # + robosuite side by side
+
+Sections:
+
+* **controller**: a controller's ``torque`` alone from a prepared ``mjx.Data`` (site pose and
+  velocity, ``mjx.jac``, ``mjx.full_m``, Λ, nullspace, torques), vmapped over B arms: arm-evals/s.
+* **loop**: one jitted 20 Hz policy step (goal on substep 0, 25 controlled substeps of 2 ms in
+  ``lax.scan``, the split MJX step), vmapped over B worlds: substeps/s and policy steps/s, with the
+  controller and with the same physics under constant ctrl (the controller's share of the substep),
+  for the bare arm and the arm + gripper + cube scene.
+* **compile**: seconds to compile each of those functions (cold, no persistent cache).
+* **robosuite**: robosuite 1.5.1's own ``run_controller`` µs per call and ``env.step`` rate (Lift,
+  Panda), from ``tools/robosuite_bench.py`` run by ``--robosuite-python``, and our ratio to it.
+
+Results go to ``--out`` (default ``benchmarks/results``) as ``<tag>.json`` and ``<tag>.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(HERE)
+
+
+def _timeit(f, *args, min_time=0.5, max_iters=200):
+    """(compile_s, seconds per call) of ``jax.jit``-ed ``f`` (already jitted, lowered here)."""
+    import jax
+
+    t = time.perf_counter()
+    c = f.lower(*args).compile()
+    compile_s = time.perf_counter() - t
+    out = c(*args)
+    jax.block_until_ready(out)
+    n, t0 = 0, time.perf_counter()
+    while True:
+        out = c(*args)
+        n += 1
+        if n >= max_iters or time.perf_counter() - t0 > min_time:
+            break
+    jax.block_until_ready(out)
+    return compile_s, (time.perf_counter() - t0) / n
+
+
+def _device():
+    import jax
+
+    d = jax.devices()[0]
+    kind = getattr(d, "device_kind", d.platform)
+    if d.platform == "cpu":
+        kind = f"{platform.processor() or platform.machine()} CPU, {os.cpu_count()} cores"
+    return {"platform": d.platform, "device": kind, "jax": jax.__version__}
+
+
+def _panda_setup(scene: str):
+    import mjx_ctrl
+    from mjx_ctrl import models
+
+    if scene == "arm":
+        mj = models.panda()
+    else:
+        mj = models.panda_cube()
+    arm = mjx_ctrl.Arm.from_model(mj, site=models.PANDA_SITE, joints=models.PANDA_ARM_JOINTS,
+                                  base_site=models.PANDA_BASE_SITE)
+    grip = mjx_ctrl.Arm.from_model(mj, site=None, joints=models.PANDA_GRIPPER_JOINTS)
+    return mj, arm, grip
+
+
+def _random_states(mj, B, seed=0):
+    import numpy as np
+
+    from mjx_ctrl import models
+
+    rng = np.random.default_rng(seed)
+    qpos = np.tile(mj.qpos0, (B, 1))
+    qpos[:, :7] = np.asarray(models.PANDA_INIT_QPOS) + rng.normal(0, 0.2, (B, 7))
+    qvel = np.zeros((B, mj.nv))
+    qvel[:, :7] = rng.normal(0, 0.2, (B, 7))
+    return qpos, qvel
+
+
+def bench_controllers(batches, names, dtypes, log):
+    import jax
+    import jax.numpy as jnp
+    from mujoco import mjx
+
+    import mjx_ctrl
+    from mjx_ctrl import sim
+
+    rows = []
+    for dtype in dtypes:
+        jax.config.update("jax_enable_x64", dtype == "float64")
+        mj, arm, _ = _panda_setup("arm")
+        m = mjx.put_model(mj)
+        d0 = mjx.make_data(m)
+        qpos, qvel = _random_states(mj, max(batches))
+        prep = jax.jit(jax.vmap(lambda q, v: sim.prepare(m, d0.replace(qpos=q, qvel=v))))
+        d_all = prep(jnp.asarray(qpos, d0.qpos.dtype), jnp.asarray(qvel, d0.qpos.dtype))
+        for name in names:
+            ctrl = mjx_ctrl.make(name, arm)
+            act = jnp.zeros(ctrl.action_dim, d0.qpos.dtype) + 0.3
+
+            def init(d):
+                return ctrl.set_goal(ctrl.init(m, d), m, d, act)
+
+            f = jax.jit(jax.vmap(lambda s, d: ctrl.torque(s, m, d)[0]))
+            for B in batches:
+                d = jax.tree.map(lambda x: x[:B], d_all)
+                s = jax.jit(jax.vmap(init))(d)
+                comp, dt = _timeit(f, s, d)
+                row = {"section": "controller", "controller": name, "dtype": dtype, "batch": B,
+                       "compile_s": comp, "us_per_call": dt * 1e6, "arm_evals_per_s": B / dt}
+                rows.append(row)
+                log(f"controller {name:14s} {dtype}  B={B:6d}  {B / dt / 1e6:8.3f} M arm-evals/s  "
+                    f"{dt * 1e3:8.3f} ms/call  compile {comp:5.1f} s")
+    jax.config.update("jax_enable_x64", False)
+    return rows
+
+
+def bench_loop(batches, scenes, substeps, log, policy_steps=3):
+    import jax
+    import jax.numpy as jnp
+    from mujoco import mjx
+
+    import mjx_ctrl
+    from mjx_ctrl import sim
+
+    rows = []
+    for scene in scenes:
+        mj, arm, grip = _panda_setup(scene)
+        m = mjx.put_model(mj)
+        d0 = mjx.make_data(m)
+        stack = sim.Stack.of(mjx_ctrl.make("OSC_POSE", arm), mjx_ctrl.make("GRIP", grip))
+        for B in batches:
+            qpos, qvel = _random_states(mj, B)
+            qpos, qvel = jnp.asarray(qpos, d0.qpos.dtype), jnp.asarray(qvel, d0.qpos.dtype)
+            d, st = jax.jit(jax.vmap(lambda q, v: sim.init(m, d0.replace(qpos=q, qvel=v), stack)))(qpos, qvel)
+            acts = jnp.asarray(
+                __import__("numpy").random.default_rng(1).uniform(-1, 1, (B, stack.action_dim)), d0.qpos.dtype)
+
+            ctrl_step = jax.jit(jax.vmap(lambda d, s, a: sim.policy_step(m, d, stack, s, a, substeps)))
+
+            def physics_only(d):
+                def body(d_, _):
+                    return sim.prepare(m, sim.finish(m, d_)), None
+
+                return jax.lax.scan(body, d, None, length=substeps)[0]
+
+            phys_step = jax.jit(jax.vmap(physics_only))
+            c1, t1 = _timeit(ctrl_step, d, st, acts, min_time=1.0, max_iters=policy_steps)
+            c0, t0 = _timeit(phys_step, d, min_time=1.0, max_iters=policy_steps)
+            row = {"section": "loop", "scene": scene, "batch": B, "substeps": substeps,
+                   "compile_s": c1, "compile_physics_only_s": c0,
+                   "substeps_per_s": B * substeps / t1, "policy_steps_per_s": B / t1,
+                   "physics_only_substeps_per_s": B * substeps / t0,
+                   "controller_share": max(0.0, 1.0 - t0 / t1)}
+            rows.append(row)
+            log(f"loop {scene:8s} B={B:6d}  {row['substeps_per_s'] / 1e3:9.1f} k substeps/s "
+                f"({row['policy_steps_per_s']:9.0f} policy steps/s)  physics only "
+                f"{row['physics_only_substeps_per_s'] / 1e3:9.1f} k/s  controller share "
+                f"{100 * row['controller_share']:5.1f} %  compile {c1:5.1f} s (physics only {c0:5.1f} s)")
+    return rows
+
+
+def bench_robosuite(python, log):
+    if not python:
+        log("robosuite: no --robosuite-python given; the side-by-side columns are left out")
+        return None
+    if not os.path.exists(python):
+        log(f"robosuite: interpreter {python!r} not found; the side-by-side columns are left out")
+        return None
+    out = subprocess.run([python, os.path.join(REPO, "tools", "robosuite_bench.py")], capture_output=True,
+                         text=True, timeout=1800)
+    lines = [ln for ln in out.stdout.splitlines() if ln.startswith("{")]
+    if not lines:
+        log("robosuite: the reference run failed:\n" + out.stderr[-2000:])
+        return None
+    ref = json.loads(lines[-1])
+    for r in ref["rows"]:
+        log(f"robosuite {r['controller']:14s} run_controller {r['run_controller_us']:7.1f} us/call   "
+            f"env.step {r['env_steps_per_s']:6.1f} steps/s ({r['substeps_per_s']:7.0f} substeps/s)")
+    return ref
+
+
+def table(result) -> str:
+    """The markdown table the README shows."""
+    ref = {r["controller"]: r for r in (result.get("robosuite") or {}).get("rows", [])}
+    lines = [f"Device: {result['device']['device']} ({result['device']['platform']}), jax "
+             f"{result['device']['jax']}, {result['date']}", "",
+             "| controller alone | dtype | B | arm-evals/s | µs per call | × robosuite per arm | compile s |",
+             "|---|---|---|---|---|---|---|"]
+    for r in result["controller"]:
+        rs = ref.get(r["controller"])
+        ratio = f"{r['arm_evals_per_s'] * rs['run_controller_us'] * 1e-6:,.0f}×" if rs else "–"
+        lines.append(f"| {r['controller']} | {r['dtype']} | {r['batch']} | {r['arm_evals_per_s']:,.0f} | "
+                     f"{r['us_per_call']:,.1f} | {ratio} | {r['compile_s']:.1f} |")
+    lines += ["", "| closed loop (OSC_POSE + GRIP) | B | substeps/s | policy steps/s | physics only substeps/s | "
+              "controller share | × robosuite env.step | compile s |", "|---|---|---|---|---|---|---|---|"]
+    rs = ref.get("OSC_POSE")
+    for r in result["loop"]:
+        ratio = f"{r['policy_steps_per_s'] / rs['env_steps_per_s']:,.0f}×" if rs else "–"
+        name = "Panda" if r["scene"] == "arm" else "Panda + table + cube"
+        lines.append(f"| {name} | {r['batch']} | {r['substeps_per_s']:,.0f} | {r['policy_steps_per_s']:,.0f} | "
+                     f"{r['physics_only_substeps_per_s']:,.0f} | {100 * r['controller_share']:.1f} % | {ratio} | "
+                     f"{r['compile_s']:.1f} |")
+    if ref:
+        lines += ["", "robosuite 1.5.1 (same machine, one env): " + ", ".join(
+            f"{k} run_controller {v['run_controller_us']:.0f} µs, env.step {v['env_steps_per_s']:.0f}/s"
+            for k, v in ref.items())]
+    return "\n".join(lines)
+
+
+def plot(result, path):
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    ax = axes[0]
+    keys = sorted({(r["controller"], r["dtype"]) for r in result["controller"]})
+    for k in keys:
+        rs = [r for r in result["controller"] if (r["controller"], r["dtype"]) == k]
+        ax.plot([r["batch"] for r in rs], [r["arm_evals_per_s"] for r in rs], "o-", label=f"{k[0]} {k[1]}")
+    for r in (result.get("robosuite") or {}).get("rows", []):
+        ax.axhline(1e6 / r["run_controller_us"], ls="--", lw=0.8, color="gray")
+    ax.set(xscale="log", yscale="log", xlabel="arms (B)", ylabel="arm-evals/s",
+           title="controller alone (dashed: robosuite run_controller, one arm)")
+    ax.legend(fontsize=7)
+    ax = axes[1]
+    for scene in sorted({r["scene"] for r in result["loop"]}):
+        rs = [r for r in result["loop"] if r["scene"] == scene]
+        ax.plot([r["batch"] for r in rs], [r["substeps_per_s"] for r in rs], "o-", label=f"{scene}: with OSC_POSE")
+        ax.plot([r["batch"] for r in rs], [r["physics_only_substeps_per_s"] for r in rs], "x--",
+                label=f"{scene}: physics only")
+    ref = {r["controller"]: r for r in (result.get("robosuite") or {}).get("rows", [])}
+    if "OSC_POSE" in ref:
+        ax.axhline(ref["OSC_POSE"]["substeps_per_s"], ls="--", lw=0.8, color="gray")
+    ax.set(xscale="log", yscale="log", xlabel="worlds (B)", ylabel="physics substeps/s",
+           title="closed loop, 25 substeps per policy step (dashed: robosuite Lift)")
+    ax.legend(fontsize=7)
+    fig.suptitle(f"mjx_ctrl on {result['device']['device']}, {result['date']}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--quick", action="store_true", help="small sizes (B up to 256), for a smoke run")
+    p.add_argument("--batch", type=int, nargs="+", default=None, help="controller-alone batch sizes")
+    p.add_argument("--loop-batch", type=int, nargs="+", default=None, help="closed-loop batch sizes")
+    p.add_argument("--controllers", nargs="+", default=["OSC_POSE", "OSC_POSITION", "JOINT_POSITION"])
+    p.add_argument("--dtypes", nargs="+", default=["float32", "float64"])
+    p.add_argument("--scenes", nargs="+", default=["arm", "cube"], choices=["arm", "cube"])
+    p.add_argument("--substeps", type=int, default=25)
+    p.add_argument("--robosuite-python", default=os.environ.get("ROBOSUITE_PYTHON"),
+                   help="interpreter of a venv with robosuite 1.5.1 + mujoco 3.3.7 (or $ROBOSUITE_PYTHON)")
+    p.add_argument("--skip", nargs="*", default=[], choices=["controller", "loop", "robosuite"])
+    p.add_argument("--out", default=os.path.join(HERE, "results"))
+    p.add_argument("--tag", default=None, help="file name stem (default: platform)")
+    args = p.parse_args()
+
+    sys.path.insert(0, REPO)
+    import mjx_ctrl  # noqa: F401  (sets the XLA:CPU flag before jax starts, on new jax)
+
+    batches = args.batch or ([1, 64, 256] if args.quick else [1, 64, 256, 1024, 4096, 16384])
+    loop_batches = args.loop_batch or ([64] if args.quick else [1024, 4096])
+
+    def log(msg):
+        print(msg, flush=True)
+
+    result = {"device": _device(), "date": time.strftime("%Y-%m-%d"), "argv": sys.argv[1:],
+              "controller": [], "loop": [], "robosuite": None}
+    log(f"# mjx_ctrl benchmarks on {result['device']['device']} ({result['device']['platform']}), "
+        f"jax {result['device']['jax']}")
+    if "robosuite" not in args.skip:
+        result["robosuite"] = bench_robosuite(args.robosuite_python, log)
+    if "controller" not in args.skip:
+        result["controller"] = bench_controllers(batches, args.controllers, args.dtypes, log)
+    if "loop" not in args.skip:
+        result["loop"] = bench_loop(loop_batches, args.scenes, args.substeps, log)
+    os.makedirs(args.out, exist_ok=True)
+    tag = args.tag or result["device"]["platform"]
+    with open(os.path.join(args.out, f"{tag}.json"), "w") as f:
+        json.dump(result, f, indent=1)
+    png = plot(result, os.path.join(args.out, f"{tag}.png"))
+    md = table(result)
+    with open(os.path.join(args.out, f"{tag}.md"), "w") as f:
+        f.write(md + "\n")
+    log("\n" + md)
+    log(f"\nwrote {os.path.join(args.out, tag)}.json/.md" + (f" and {png}" if png else ""))
+
+
+if __name__ == "__main__":
+    main()
