@@ -18,13 +18,14 @@ from mjx_ctrl import _xla_cpu
 
 _xla_cpu.configure()
 
+from mjx_ctrl._xla_cpu import enable_compilation_cache  # noqa: E402
 from mjx_ctrl import compat, interpolators, models, rotations  # noqa: E402
 from mjx_ctrl.arm import Arm, ArmState, read as read_arm  # noqa: E402
 from mjx_ctrl.base import Controller, nums2array, scale_action  # noqa: E402
 from mjx_ctrl.factory import NAMES, from_config, make  # noqa: E402
 
 __all__ = [
-    "Arm", "ArmState", "Controller", "NAMES", "compat", "from_config", "interpolators", "make", "models",
+    "Arm", "ArmState", "Controller", "NAMES", "compat", "enable_compilation_cache", "from_config", "interpolators", "make", "models",
     "nums2array", "read_arm", "rotations", "scale_action",
 ]
 __version__ = "0.1.0"

@@ -47,3 +47,21 @@ def configure() -> None:
             )
             return
     os.environ["XLA_FLAGS"] = (flags + " " + FLAG).strip()
+
+
+def enable_compilation_cache(path: str | None = None) -> str:
+    """Turns on jax's persistent compilation cache (compiled XLA programs saved on disk).
+
+    MJX programs take 10-30 s to compile on a small CPU; with the cache a second run of the same
+    program (same model, batch shape and jax version) loads it in a few seconds. ``path`` defaults to
+    ``$MJX_CTRL_CACHE_DIR`` or ``~/.cache/mjx_ctrl/xla``. The CLI commands call this unless given
+    ``--no-cache``. Returns the directory used.
+    """
+    import jax
+
+    path = path or os.environ.get("MJX_CTRL_CACHE_DIR") or os.path.join(
+        os.path.expanduser("~"), ".cache", "mjx_ctrl", "xla")
+    os.makedirs(path, exist_ok=True)
+    jax.config.update("jax_compilation_cache_dir", path)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+    return path

@@ -181,3 +181,38 @@ def test_bad_arm_names_are_reported():
         mjx_ctrl.Arm.from_model(mj, site=models.PANDA_SITE, joints=models.PANDA_ARM_JOINTS, base_site="nope")
     with pytest.raises(ValueError, match="type"):
         mjx_ctrl.from_config({"kp": 1}, mjx_ctrl.Arm.from_model(mj, models.PANDA_SITE, models.PANDA_ARM_JOINTS))
+
+
+@pytest.mark.parametrize("dtype", ["float64", "float32"])
+def test_fast_pinv_equals_the_eigen_pinv_on_mixed_batches(dtype):
+    """The Cholesky fast path + gathered eigh fallback == numpy-style pinv, per matrix, in every branch."""
+    from mjx_ctrl.controllers import opspace
+
+    with precision(dtype):
+        g = np.random.default_rng(3)
+        regular = g.normal(size=(40, 6, 9))
+        rank5 = g.normal(size=(40, 6, 5))
+        reg = regular @ regular.transpose(0, 2, 1)
+        sing = rank5 @ rank5.transpose(0, 2, 1)
+        dt = jnp.float64 if dtype == "float64" else jnp.float32
+        rtol = opspace.default_rtol(dt)
+        tol = 1e-9 if dtype == "float64" else 2e-3
+        f = jax.jit(jax.vmap(lambda a: opspace.psd_pinv(a, rtol)))
+        # no singular matrix; 2 of 40 (gathered); 30 of 40 (the whole batch falls back)
+        for n_sing in (0, 2, 30):
+            a = jnp.asarray(np.concatenate([sing[:n_sing], reg[n_sing:]]), dt)
+            ref = np.asarray(opspace.eigh_pinv(a, rtol))
+            out = np.asarray(f(a))
+            scale = np.abs(ref).max(axis=(1, 2), keepdims=True)
+            assert np.all(np.abs(out - ref) <= tol * scale), (n_sing, np.abs(out - ref).max())
+            # the singular ones really are rank-deficient pseudo-inverses (the fallback ran)
+            if n_sing:
+                ranks = np.linalg.matrix_rank(np.asarray(out[:n_sing], np.float64), tol=1e-6 * float(scale.max()))
+                assert np.all(ranks <= 5), ranks
+        one = np.asarray(jax.jit(lambda a: opspace.psd_pinv(a, rtol))(jnp.asarray(sing[0], dt)))
+        np.testing.assert_allclose(one, np.asarray(opspace.eigh_pinv(jnp.asarray(sing[0], dt), rtol)),
+                                   atol=tol * np.abs(one).max())
+        nested = jax.jit(jax.vmap(jax.vmap(lambda a: opspace.psd_pinv(a, rtol))))
+        a = jnp.asarray(np.concatenate([sing[:4], reg[4:]]), dt).reshape(8, 5, 6, 6)
+        ref = np.asarray(opspace.eigh_pinv(a, rtol))
+        assert np.all(np.abs(np.asarray(nested(a)) - ref) <= tol * np.abs(ref).max(axis=(2, 3), keepdims=True))
