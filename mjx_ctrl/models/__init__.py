@@ -15,11 +15,20 @@ Models
 ``ur5e.xml``
     a UR5e-like 6-DoF arm built from the public UR5e DH parameters and link
     masses.
+``panda_cube.xml``
+    robosuite's Lift scene tuned for MJX: the Panda above, at robosuite's
+    Lift placement, table, floor, a free cube, explicit contact pairs only
+    (``panda_cube``; see the XML header and docs/scenes.md).
+
+Scenes built from these files: ``panda_cube`` (grasp-and-lift),
+``two_pandas`` (two prefixed Pandas facing each other across the table,
+MjSpec attach, optional cube) and ``ur5e_scene`` (the UR5e beside the table).
 
 Conventions: lengths in metres, angles in radians, quaternions in MuJoCo
 ``(w, x, y, z)`` order, torques in N*m, finger positions in metres.
 """
 
+import collections
 import os
 
 import mujoco
@@ -225,6 +234,356 @@ def ur5e(base_pos=None, base_quat=None):
     return mujoco.MjModel.from_xml_string(ur5e_xml_string(base_pos, base_quat))
 
 
+ROBOSUITE_OPTIONS = {"density": 1.2, "viscosity": 2e-5, "iterations": 100, "ls_iterations": 50,
+                     "tolerance": 1e-8, "impratio": 20.0, "timestep": 0.002}
+"""robosuite 1.5.1's simulation options (base.xml + MuJoCo defaults). The shipped models keep
+robosuite's timestep, integrator, solver and impratio but turn the air drag off and use 5 Newton /
+8 line-search iterations, for MJX speed (see the comment in ``panda.xml``)."""
+
+
+def robosuite_options(mj_model, cone=False):
+    """Sets robosuite's exact simulation options on ``mj_model`` in place and returns it.
+
+    With ``cone=True`` also robosuite's elliptic friction cone (needs a model with contact pairs).
+    """
+    for k, v in ROBOSUITE_OPTIONS.items():
+        setattr(mj_model.opt, k, v)
+    if cone:
+        mj_model.opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    return mj_model
+
+
+# --------------------------------------------------------------------------- #
+# Scenes                                                                       #
+# --------------------------------------------------------------------------- #
+
+PANDA_CUBE_XML = os.path.join(_HERE, "panda_cube.xml")
+"""Absolute path of the Lift-like scene (Panda + gripper, table, floor, cube); loadable as is."""
+
+SCENE_KEYFRAME = "home"
+"""Name of the initial-state keyframe of every scene (arms at their home pose, cube at rest)."""
+
+TABLE_FULL_SIZE = _const([0.8, 0.8, 0.05])
+"""robosuite Lift's ``table_full_size`` [m] (full extents of the table-top box)."""
+
+TABLE_OFFSET = _const([0.0, 0.0, 0.8])
+"""robosuite Lift's ``table_offset`` [m]: centre of the table-top surface."""
+
+TABLE_HEIGHT = 0.8
+"""World z [m] of the table-top surface."""
+
+TABLE_BODY = "table"
+"""The (fixed) table body, centre of the table-top box at (0, 0, 0.775)."""
+
+TABLE_GEOM = "table_collision"
+"""The table-top collision box (half-size 0.4 x 0.4 x 0.025, centre (0, 0, 0.775))."""
+
+FLOOR_GEOM = "floor"
+"""The floor plane at z = 0."""
+
+CUBE_BODY = "cube"
+"""The cube body (free joint ``CUBE_JOINT``)."""
+
+CUBE_JOINT = "cube_joint"
+"""The cube's free joint: in ``panda_cube`` qpos 9..15 (pos, quat w x y z) and dofs 9..14."""
+
+CUBE_GEOM = "cube_geom"
+"""The cube's box geom (density 1000, friction 1 0.005 0.0001)."""
+
+CUBE_SITE = "cube_site"
+"""Site at the cube's centre."""
+
+CUBE_HALF_SIZE = 0.02
+"""Half edge length [m] of the cube (robosuite Lift samples it in [0.020, 0.022]); mass 0.064 kg."""
+
+CUBE_INIT_POS = _const([0.0, 0.0, 0.82])
+"""Cube centre [m] resting on the table (keyframe ``home``)."""
+
+PANDA_CUBE_BASE_POS = _const([-0.56, 0.0, 0.912])
+"""robosuite Lift's ``robot0_base`` position [m] (identity orientation)."""
+
+PANDA_CUBE_INIT_QPOS = _const(
+    np.concatenate([PANDA_INIT_QPOS, PANDA_GRIPPER_INIT_QPOS, CUBE_INIT_POS, [1.0, 0.0, 0.0, 0.0]])
+)
+"""(16,) initial qpos of ``panda_cube`` (keyframe ``home``): arm, fingers, cube pos, cube quat."""
+
+PANDA_CUBE_INIT_CTRL = _const(np.concatenate([np.zeros(7), PANDA_GRIPPER_INIT_QPOS]))
+"""(9,) initial ctrl of ``panda_cube`` (keyframe ``home``): no arm torque, finger servos holding."""
+
+PANDA_CUBE_PAIRS = (
+    "pad1_cube", "pad2_cube", "finger1_cube", "finger2_cube",
+    "cube_table", "cube_floor", "finger1_table", "finger2_table",
+)
+"""Names of the only contact pairs of ``panda_cube`` (everything else never collides)."""
+
+TWO_PANDAS_PREFIXES = ("a0_", "a1_")
+"""Name prefixes of the two arms of ``two_pandas`` (every robot name of panda.xml, prefixed)."""
+
+TWO_PANDAS_BASE_POSES = (
+    ((-0.56, 0.0, 0.912), (1.0, 0.0, 0.0, 0.0)),
+    ((0.56, 0.0, 0.912), (0.0, 0.0, 0.0, 1.0)),
+)
+"""Default ((pos, quat), (pos, quat)) of the two bases: opposite table edges, facing each other
+(arm ``a1_`` turned by 180 degrees about z)."""
+
+UR5E_SCENE_BASE_POS = _const([-0.5, 0.0, TABLE_HEIGHT])
+"""Default base position [m] of ``ur5e_scene``: on a pedestal at the table edge, flush with the top."""
+
+UR5E_SCENE_BASE_QUAT = _const([0.0, 0.0, 0.0, 1.0])
+"""Default base orientation of ``ur5e_scene``: turned 180 degrees about z, so that the home pose
+(``UR5E_INIT_QPOS``, tool 0.42 m along the base's -x) puts the tool above the table, at about
+(-0.08, 0.13, 1.12)."""
+
+
+PandaNames = collections.namedtuple(
+    "PandaNames",
+    ["base_body", "site", "base_site", "arm_joints", "arm_actuators", "gripper_joints", "gripper_actuators"],
+)
+PandaNames.__doc__ = "Names of one (possibly prefixed) Panda + gripper (see ``panda_names``)."
+
+
+def panda_names(prefix=""):
+    """Names of the Panda whose panda.xml names carry ``prefix`` (``""``: ``panda()`` / ``panda_cube()``).
+
+    Returns a ``PandaNames`` with ``base_body``, ``site`` (grip site), ``base_site``,
+    ``arm_joints`` (7), ``arm_actuators`` (7), ``gripper_joints`` (2), ``gripper_actuators`` (2), e.g.
+    ``Arm.from_model(m, site=n.site, joints=n.arm_joints, base_site=n.base_site)``.
+    """
+    if not isinstance(prefix, str):
+        raise ValueError(f"prefix: expected a string, got {type(prefix).__name__}")
+    p = prefix
+    return PandaNames(
+        p + PANDA_BASE_BODY,
+        p + PANDA_SITE,
+        p + PANDA_BASE_SITE,
+        tuple(p + j for j in PANDA_ARM_JOINTS),
+        tuple(p + a for a in PANDA_ARM_ACTUATORS),
+        tuple(p + j for j in PANDA_GRIPPER_JOINTS),
+        tuple(p + a for a in PANDA_GRIPPER_ACTUATORS),
+    )
+
+
+def _vec(values, n, field):
+    v = np.asarray(values, dtype=np.float64).reshape(-1)
+    if v.shape != (n,):
+        raise ValueError(f"{field}: expected {n} values, got shape {np.shape(values)}")
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f"{field}: non-finite values {values!r}")
+    return v
+
+
+def _quat(values, field):
+    q = _vec(values, 4, field)
+    nrm = np.linalg.norm(q)
+    if not nrm > 0:
+        raise ValueError(f"{field}: must be nonzero")
+    return q / nrm
+
+
+def _block(xml, name):
+    """The text between ``<!-- name:begin`` and ``<!-- name:end -->`` (whole lines)."""
+    i = xml.index(f"<!-- {name}:begin")
+    i = xml.index("\n", i) + 1
+    j = xml.index(f"<!-- {name}:end -->")
+    return xml[:j][i:].rstrip() + "\n"
+
+
+def _element(xml, tag):
+    """The first ``<tag .../>`` element of ``xml`` (text)."""
+    i = xml.index(f"<{tag} ")
+    return xml[i : xml.index("/>", i) + 2]
+
+
+def _elements(xml, tag):
+    """All ``<tag .../>`` elements of ``xml`` (text, one per line; later ones override earlier ones)."""
+    out, i = [], xml.find(f"<{tag} ")
+    while i >= 0:
+        j = xml.index("/>", i) + 2
+        out.append(xml[i:j])
+        i = xml.find(f"<{tag} ", j)
+    return "\n  ".join(out)
+
+
+def _scene_xml(model_name):
+    """MJCF text of the bare table scene of ``panda_cube.xml`` (same option, floor, table and light)."""
+    src = _read(PANDA_CUBE_XML)
+    body = _block(src, "table")
+    return (
+        f'<mujoco model="{model_name}">\n  <compiler angle="radian" autolimits="true"/>\n  '
+        + _elements(src, "option")
+        + "\n  <worldbody>\n" + body + "  </worldbody>\n</mujoco>\n"
+    )
+
+
+def _set_cube(spec, cube_pos, cube_half_size):
+    """Resizes / moves the cube of ``spec``; returns its new (7,) initial qpos, or None if unchanged."""
+    if cube_pos is None and cube_half_size is None:
+        return None
+    pos = np.array(CUBE_INIT_POS)
+    if cube_half_size is not None:
+        h = float(_vec(cube_half_size, 1, "cube_half_size")[0])
+        if not h > 0:
+            raise ValueError(f"cube_half_size: must be > 0, got {cube_half_size!r}")
+        spec.geom(CUBE_GEOM).size = [h, h, h]
+        pos[2] = TABLE_HEIGHT + h
+    if cube_pos is not None:
+        pos = _vec(cube_pos, 3, "cube_pos")
+    spec.body(CUBE_BODY).pos = pos
+    return np.concatenate([pos, [1.0, 0.0, 0.0, 0.0]])
+
+
+def panda_cube_spec(base_pos=None, base_quat=None, cube_pos=None, cube_half_size=None):
+    """``mujoco.MjSpec`` of ``panda_cube.xml`` with optional changes (for further editing).
+
+    Args:
+      base_pos: (3,) world position [m] of ``robot0_base``; None keeps robosuite's
+        ``PANDA_CUBE_BASE_POS`` (-0.56, 0, 0.912).
+      base_quat: (4,) orientation (w, x, y, z) of ``robot0_base``; None keeps identity.
+      cube_pos: (3,) initial cube centre [m]; None: ``(0, 0, TABLE_HEIGHT + half size)``.
+      cube_half_size: half edge length [m]; None keeps ``CUBE_HALF_SIZE`` (0.02). The mass follows
+        from the density (1000 kg/m^3).
+    The keyframe ``home`` is updated to the cube's initial position.
+    """
+    spec = mujoco.MjSpec.from_file(PANDA_CUBE_XML)
+    if base_pos is not None:
+        spec.body(PANDA_BASE_BODY).pos = _vec(base_pos, 3, "base_pos")
+    if base_quat is not None:
+        spec.body(PANDA_BASE_BODY).quat = _quat(base_quat, "base_quat")
+    cube_q = _set_cube(spec, cube_pos, cube_half_size)
+    if cube_q is not None:
+        key = spec.key(SCENE_KEYFRAME)
+        qpos = np.array(key.qpos, dtype=np.float64)
+        qpos[9:16] = cube_q
+        key.qpos = qpos
+    return spec
+
+
+def panda_cube(base_pos=None, base_quat=None, cube_pos=None, cube_half_size=None):
+    """robosuite's Lift scene for MJX: Panda + gripper, table, floor, free cube (``mujoco.MjModel``).
+
+    nq = 16 (7 arm, 2 fingers, cube free joint), nv = 15, nu = 9 (as ``panda()``). Only the
+    ``PANDA_CUBE_PAIRS`` contacts exist (finger pads / fingers with the cube, cube with table and
+    floor, fingers with the table). Solver options are panda.xml's MJX budget (Newton, 5 iterations,
+    8 line-search iterations, pyramidal cone, no air drag) with impratio 1; see panda_cube.xml and
+    docs/scenes.md (``robosuite_options(m, cone=True)`` restores robosuite's).
+    Reset with ``mujoco.mj_resetDataKeyframe(m, d, m.key(SCENE_KEYFRAME).id)`` or
+    ``d.replace(qpos=m.key_qpos[0], ctrl=m.key_ctrl[0])`` in MJX.
+    Arguments: see ``panda_cube_spec``; with none, equal to ``MjModel.from_xml_path(PANDA_CUBE_XML)``.
+    """
+    return panda_cube_spec(base_pos, base_quat, cube_pos, cube_half_size).compile()
+
+
+def _sync_options(child, parent):
+    # Same option values in both specs: attach then has no conflict to warn about.
+    for f in ("timestep", "impratio", "density", "viscosity", "tolerance", "iterations",
+              "ls_iterations", "integrator", "cone", "solver", "gravity"):
+        setattr(child.option, f, getattr(parent.option, f))
+
+
+def _add_pedestal(spec, name, pos):
+    z = float(pos[2])
+    if z > 0:
+        spec.worldbody.add_geom(
+            name=name, type=mujoco.mjtGeom.mjGEOM_CYLINDER, pos=[pos[0], pos[1], z / 2],
+            size=[0.1, z / 2, 0], group=1, contype=0, conaffinity=0, rgba=[0.2, 0.2, 0.2, 1])
+
+
+def _copy_cube(src, dst):
+    """Adds ``src``'s cube body (free joint, geom, site) at the end of ``dst``'s worldbody."""
+    b = src.body(CUBE_BODY)
+    nb = dst.worldbody.add_body(name=CUBE_BODY, pos=b.pos, quat=b.quat)
+    nb.add_freejoint(name=CUBE_JOINT)
+    g = src.geom(CUBE_GEOM)
+    nb.add_geom(name=CUBE_GEOM, type=g.type, size=g.size, density=g.density, group=g.group,
+                contype=g.contype, conaffinity=g.conaffinity, condim=g.condim, friction=g.friction,
+                solref=g.solref, solimp=g.solimp, rgba=g.rgba)
+    s = src.site(CUBE_SITE)
+    nb.add_site(name=CUBE_SITE, pos=s.pos, size=s.size, rgba=s.rgba)
+
+
+def two_pandas_spec(base_poses=None, cube=False):
+    """``mujoco.MjSpec`` of ``two_pandas`` (see there)."""
+    poses = TWO_PANDAS_BASE_POSES if base_poses is None else base_poses
+    if len(poses) != 2:
+        raise ValueError(f"base_poses: expected 2 (pos, quat) pairs, got {len(poses)}")
+    spec = mujoco.MjSpec.from_string(_scene_xml("two_pandas"))
+    home_q, home_u = [], []
+    for i, (prefix, (pos, quat)) in enumerate(zip(TWO_PANDAS_PREFIXES, poses)):
+        pos = _vec(pos, 3, f"base_poses[{i}] pos")
+        quat = _quat(quat, f"base_poses[{i}] quat")
+        child = mujoco.MjSpec.from_file(PANDA_XML)
+        _sync_options(child, spec)
+        for k in list(child.keys):
+            child.delete(k)
+        frame = spec.worldbody.add_frame(pos=pos, quat=quat)
+        frame.attach_body(child.body(PANDA_BASE_BODY), prefix, "")
+        _add_pedestal(spec, f"{prefix}mount_visual", pos)
+        home_q += [PANDA_INIT_QPOS, PANDA_GRIPPER_INIT_QPOS]
+        home_u += [np.zeros(7), PANDA_GRIPPER_INIT_QPOS]
+    if cube:
+        src = mujoco.MjSpec.from_file(PANDA_CUBE_XML)
+        _copy_cube(src, spec)  # after the arms: qpos = [a0 (9), a1 (9), cube (7)]
+        scene_geoms = {CUBE_GEOM, TABLE_GEOM, FLOOR_GEOM}
+        for prefix in TWO_PANDAS_PREFIXES:
+            for p in src.pairs:
+                g1 = p.geomname1 if p.geomname1 in scene_geoms else prefix + p.geomname1
+                g2 = p.geomname2 if p.geomname2 in scene_geoms else prefix + p.geomname2
+                if g1 in scene_geoms and g2 in scene_geoms and prefix != TWO_PANDAS_PREFIXES[0]:
+                    continue  # cube-table / cube-floor: once
+                name = p.name if (g1 in scene_geoms and g2 in scene_geoms) else prefix + p.name
+                spec.add_pair(name=name, geomname1=g1, geomname2=g2, condim=p.condim,
+                              friction=p.friction, solref=p.solref, solimp=p.solimp,
+                              margin=p.margin, gap=p.gap)
+        home_q.append(np.concatenate([CUBE_INIT_POS, [1.0, 0.0, 0.0, 0.0]]))
+    spec.add_key(name=SCENE_KEYFRAME, qpos=np.concatenate(home_q), ctrl=np.concatenate(home_u))
+    return spec
+
+
+def two_pandas(base_poses=None, cube=False):
+    """Two Pandas (with grippers) at opposite edges of the ``panda_cube`` table, facing each other.
+
+    Built with ``mujoco.MjSpec`` attach: every robot name of panda.xml carries the prefix
+    ``TWO_PANDAS_PREFIXES[i]`` (``"a0_"``, ``"a1_"``); ``panda_names(prefix)`` lists an arm's names.
+    qpos: arm a0 (9), arm a1 (9)[, cube (7)]; ctrl: a0 (9), a1 (9). Options as ``panda_cube``.
+
+    Args:
+      base_poses: ((pos, quat), (pos, quat)) of the two ``robot0_base`` bodies in the world
+        (quat w, x, y, z); None: ``TWO_PANDAS_BASE_POSES`` (x = -0.56 facing +x, x = +0.56 facing -x).
+      cube: False: no contact pair at all (the arms, table and floor never touch: a scene for
+        arm control). True: adds ``panda_cube``'s cube at the table centre and, for each arm, the
+        ``panda_cube`` gripper pairs (names prefixed), plus one cube-table and one cube-floor pair.
+    Keyframe ``home``: both arms at robosuite's init_qpos (and the cube at rest).
+    """
+    return two_pandas_spec(base_poses, cube).compile()
+
+
+def ur5e_scene_xml_string(base_pos=None, base_quat=None):
+    """``ur5e.xml`` with the ``panda_cube`` table, floor and solver options (MJCF text)."""
+    pos = UR5E_SCENE_BASE_POS if base_pos is None else _vec(base_pos, 3, "base_pos")
+    xml = ur5e_xml_string(pos, UR5E_SCENE_BASE_QUAT if base_quat is None else base_quat)
+    src = _read(PANDA_CUBE_XML)
+    xml = xml.replace(_element(xml, "option"), _elements(src, "option"), 1)
+    z = float(pos[2])
+    pedestal = ""
+    if z > 0:
+        pedestal = (f'    <geom name="ur5e_mount_visual" type="cylinder" pos="{float(pos[0])!r} {float(pos[1])!r} '
+                    f'{z / 2!r}" size="0.1 {z / 2!r}" group="1" contype="0" conaffinity="0" '
+                    'rgba="0.2 0.2 0.2 1"/>\n')
+    i = xml.index("<worldbody>") + len("<worldbody>\n")
+    return xml[:i] + _block(src, "table") + pedestal + xml[i:]
+
+
+def ur5e_scene(base_pos=None, base_quat=None):
+    """The UR5e (6-DoF) beside the ``panda_cube`` table, on a pedestal (``mujoco.MjModel``).
+
+    nq = nv = nu = 6 (same indices and names as ``ur5e()``), keyframe ``home``. No contact pair:
+    the arm never touches the table (a reaching scene). Options as ``panda_cube``.
+    base_pos / base_quat default to ``UR5E_SCENE_BASE_POS`` (-0.5, 0, 0.8) and
+    ``UR5E_SCENE_BASE_QUAT`` (facing the table).
+    """
+    return mujoco.MjModel.from_xml_string(ur5e_scene_xml_string(base_pos, base_quat))
+
+
 __all__ = [
     "PANDA_XML",
     "UR5E_XML",
@@ -253,4 +612,34 @@ __all__ = [
     "UR5E_BASE_SITE",
     "UR5E_INIT_QPOS",
     "UR5E_SINGULAR_QPOS",
+    "PANDA_CUBE_XML",
+    "panda_cube",
+    "panda_cube_spec",
+    "two_pandas",
+    "two_pandas_spec",
+    "ur5e_scene",
+    "ur5e_scene_xml_string",
+    "panda_names",
+    "PandaNames",
+    "SCENE_KEYFRAME",
+    "TABLE_FULL_SIZE",
+    "TABLE_OFFSET",
+    "TABLE_HEIGHT",
+    "TABLE_BODY",
+    "TABLE_GEOM",
+    "FLOOR_GEOM",
+    "CUBE_BODY",
+    "CUBE_JOINT",
+    "CUBE_GEOM",
+    "CUBE_SITE",
+    "CUBE_HALF_SIZE",
+    "CUBE_INIT_POS",
+    "PANDA_CUBE_BASE_POS",
+    "PANDA_CUBE_INIT_QPOS",
+    "PANDA_CUBE_INIT_CTRL",
+    "PANDA_CUBE_PAIRS",
+    "TWO_PANDAS_PREFIXES",
+    "TWO_PANDAS_BASE_POSES",
+    "UR5E_SCENE_BASE_POS",
+    "UR5E_SCENE_BASE_QUAT",
 ]

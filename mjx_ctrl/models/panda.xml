@@ -21,7 +21,7 @@
     * inertiafromgeom="false": every body carries an explicit <inertial>, so
       the primitive geoms can never change the mass matrix.
     * Self-collisions of the robot are disabled (see the bit scheme below).
-    * option cone="pyramidal" instead of robosuite's "elliptic" (MJX, see <option>).
+    * options: pyramidal cone, no fluid forces, a small solver budget (MJX speed, see <option>).
 
   Collision bit scheme (MuJoCo: geoms A,B collide iff
   (A.contype & B.conaffinity) || (B.contype & A.conaffinity)):
@@ -35,10 +35,15 @@
 <mujoco model="panda">
   <compiler angle="radian" autolimits="true" inertiafromgeom="false"/>
 
-  <!-- robosuite base.xml: impratio=20, cone=elliptic, density=1.2, viscosity=2e-5,
-       timestep 0.002 (robosuite SIMULATION_TIMESTEP); the rest are MuJoCo defaults
-       (integrator Euler, Newton solver, 100 iterations, tolerance 1e-8,
-       50 line-search iterations), written out explicitly.
+  <!-- Simulation options, chosen for MJX speed (models.robosuite_options(mj) restores robosuite's):
+       robosuite base.xml has density=1.2, viscosity=2e-5 (air drag on every body, a few mN*m on
+       the arm) and MuJoCo's default solver budget (100 Newton iterations, 50 line-search
+       iterations). Under jax.vmap MJX's solver loop runs until the slowest arm of the batch is done,
+       and the fluid model costs more than the rest of fwd_velocity; on a 2-core CPU at B=1024 the
+       substep went from 48 ms to 26 ms and its compile from 18 s to 11 s with density=0,
+       viscosity=0, iterations=5, ls_iterations=8 (MuJoCo Playground's Panda budget). None of these
+       options enter J, M, qfrc_bias or the controllers (the parity fixtures are unaffected).
+       timestep 0.002 (robosuite SIMULATION_TIMESTEP), Euler, Newton, impratio 20 are robosuite's.
        Cone: robosuite uses cone="elliptic". MJX 3.17 (JAX backend) supports
        elliptic cones, but jax.jit(mjx.step) fails to trace on this bare-arm model
        (TypeError "Indexer must have integer or boolean type ... float32[0]" in
@@ -49,10 +54,10 @@
        cube, floor) can restore robosuite's choice with
        m.opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC before mjx.put_model
        (verified to step in MJX 3.17 with a floor + free cube added).
-       Fluid forces (density/viscosity) and frictionloss are supported by MJX. -->
-  <option timestep="0.002" integrator="Euler" gravity="0 0 -9.81" density="1.2"
-          viscosity="2e-05" impratio="20" cone="pyramidal" solver="Newton"
-          iterations="100" tolerance="1e-08" ls_iterations="50"/>
+       frictionloss (0.1 per arm joint) is kept: it is part of robosuite's dynamics. -->
+  <option timestep="0.002" integrator="Euler" gravity="0 0 -9.81" density="0"
+          viscosity="0" impratio="20" cone="pyramidal" solver="Newton"
+          iterations="5" tolerance="1e-08" ls_iterations="8"/>
 
   <default>
     <default class="robot0_visual">

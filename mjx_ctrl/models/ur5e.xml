@@ -30,9 +30,9 @@
        possible contact pair (as for this bare arm): solver._update_constraint
        builds an empty float index array. Scenes that add world geoms can set
        m.opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC before mjx.put_model. -->
-  <option timestep="0.002" integrator="Euler" gravity="0 0 -9.81" density="1.2"
-          viscosity="2e-05" impratio="20" cone="pyramidal" solver="Newton"
-          iterations="100" tolerance="1e-08" ls_iterations="50"/>
+  <option timestep="0.002" integrator="Euler" gravity="0 0 -9.81" density="0"
+          viscosity="0" impratio="20" cone="pyramidal" solver="Newton"
+          iterations="5" tolerance="1e-08" ls_iterations="8"/>
 
   <default>
     <default class="ur5e">
