@@ -1,0 +1,92 @@
+"""The notebooks in notebooks/ run top to bottom without errors (small: MJX_CTRL_NB_SMALL=1).
+
+Each notebook runs in a fresh Jupyter kernel of this interpreter (a kernelspec written to a temp dir),
+with its own folder as working directory, under a per-notebook time budget. The notebooks are
+committed without outputs; that is checked too.
+"""
+
+import glob
+import json
+import os
+import sys
+import time
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+NB_DIR = os.path.join(ROOT, "notebooks")
+NOTEBOOKS = sorted(glob.glob(os.path.join(NB_DIR, "*.ipynb")))
+KERNEL = "mjx_ctrl_test"
+# Seconds for a whole notebook (small run); the slowest takes about 2 minutes on a loaded 2-core CPU.
+BUDGET_S = float(os.environ.get("MJX_CTRL_NB_TIMEOUT", 600))
+
+
+def _ids(paths):
+    return [os.path.basename(p) for p in paths]
+
+
+@pytest.fixture(scope="module")
+def kernel_env(tmp_path_factory, monkeypatch_module):
+    """Kernelspec for sys.executable, found through JUPYTER_PATH; the env the kernels inherit."""
+    pytest.importorskip("ipykernel")
+    share = tmp_path_factory.mktemp("jupyter")
+    spec_dir = share / "kernels" / KERNEL
+    spec_dir.mkdir(parents=True)
+    spec = {"argv": [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
+            "display_name": f"mjx_ctrl tests ({sys.executable})", "language": "python"}
+    (spec_dir / "kernel.json").write_text(json.dumps(spec))
+    monkeypatch_module.setenv("JUPYTER_PATH", str(share))
+    monkeypatch_module.setenv("MJX_CTRL_NB_SMALL", "1")
+    monkeypatch_module.setenv("PYTHONPATH", os.pathsep.join(filter(None, [ROOT, os.environ.get("PYTHONPATH")])))
+    return KERNEL
+
+
+@pytest.fixture(scope="module")
+def monkeypatch_module():
+    mp = pytest.MonkeyPatch()
+    yield mp
+    mp.undo()
+
+
+def test_there_are_notebooks():
+    assert len(NOTEBOOKS) >= 3, NOTEBOOKS
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=_ids(NOTEBOOKS))
+def test_committed_without_outputs(path):
+    nbformat = pytest.importorskip("nbformat")
+    nb = nbformat.read(path, as_version=4)
+    nbformat.validate(nb)
+    for i, cell in enumerate(nb.cells):
+        if cell.cell_type == "code":
+            assert cell.outputs == [] and cell.execution_count is None, f"cell {i} has outputs: clear them"
+    text = open(path, encoding="utf-8").read()
+    assert ROOT not in text, "absolute path of this checkout in the notebook"
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=_ids(NOTEBOOKS))
+def test_notebook_runs(path, kernel_env):
+    nbformat = pytest.importorskip("nbformat")
+    nbclient = pytest.importorskip("nbclient")
+    from nbclient.exceptions import CellExecutionError, CellTimeoutError
+
+    nb = nbformat.read(path, as_version=4)
+    client = nbclient.NotebookClient(nb, kernel_name=kernel_env, timeout=BUDGET_S,
+                                     resources={"metadata": {"path": NB_DIR}})
+    deadline = time.monotonic() + BUDGET_S
+    t0 = time.monotonic()
+    with client.setup_kernel():
+        for i, cell in enumerate(nb.cells):
+            if cell.cell_type != "code":
+                continue
+            left = deadline - time.monotonic()
+            if left <= 0:
+                pytest.fail(f"{os.path.basename(path)}: over its {BUDGET_S:.0f} s budget before cell {i}")
+            client.timeout = max(1, int(left))  # what is left of the notebook's budget
+            try:
+                client.execute_cell(cell, i)
+            except CellTimeoutError:
+                pytest.fail(f"{os.path.basename(path)}: cell {i} ran past the notebook's {BUDGET_S:.0f} s budget")
+            except CellExecutionError as e:
+                pytest.fail(f"{os.path.basename(path)}: cell {i} raised:\n{str(e)[-3000:]}")
+    print(f"{os.path.basename(path)}: {time.monotonic() - t0:.1f} s")
