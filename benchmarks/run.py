@@ -282,7 +282,8 @@ def main():
     def log(msg):
         print(msg, flush=True)
 
-    result = {"device": _device(), "date": time.strftime("%Y-%m-%d"), "argv": sys.argv[1:],
+    argv = [os.path.join(*a.split(os.sep)[-3:]) if os.sep in a else a for a in sys.argv[1:]]  # no local paths
+    result = {"device": _device(), "date": time.strftime("%Y-%m-%d"), "argv": argv,
               "controller": [], "loop": [], "robosuite": None}
     log(f"# mjx_ctrl benchmarks on {result['device']['device']} ({result['device']['platform']}), "
         f"jax {result['device']['jax']}")

@@ -1,5 +1,10 @@
 """``mjx-ctrl``: the commands a user types.
 
+``mjx-ctrl train reach|pick_cube``: Brax PPO on a controller-action task (mjx_ctrl.train): progress
+lines with the periodic eval's return and success rate, then saved params, a reward-curve PNG and, where
+MuJoCo can render, a rollout GIF in ``--out``. ``mjx-ctrl evaluate DIR``: success rate and return of a
+saved run.
+
 ``mjx-ctrl demo``: many Panda arms on the CPU (default 1024), OSC_POSE in a closed MJX loop with
 robosuite's timing (goal on substep 0, torque every substep, 25 substeps of 2 ms per 20 Hz policy
 step), each arm reaching its own random target pose. Prints the final errors and the throughput and
@@ -14,6 +19,7 @@ import time
 
 
 def _demo(args) -> int:
+    _compile_cache(args)
     import jax
     import jax.numpy as jnp
     import numpy as np
@@ -120,18 +126,123 @@ def _demo(args) -> int:
     return 0 if finite else 1
 
 
+_FAST_COMPILE_FLAG = "--xla_llvm_disable_expensive_passes=true"
+
+
+def _fast_compile() -> None:
+    """Cheaper XLA:CPU compiles (skips expensive LLVM passes); must run before jax's first computation."""
+    import os
+
+    flags = os.environ.get("XLA_FLAGS", "")
+    if "xla_llvm_disable_expensive_passes" not in flags:
+        os.environ["XLA_FLAGS"] = (flags + " " + _FAST_COMPILE_FLAG).strip()
+
+
+def _compile_cache(args) -> None:
+    """JAX's persistent compilation cache (``mjx_ctrl.enable_compilation_cache``) unless ``--no-cache``: a
+    repeated run, or ``evaluate`` after ``train`` with the same settings, loads its compiled programs."""
+    if not args.no_cache:
+        import mjx_ctrl
+
+        mjx_ctrl.enable_compilation_cache(args.cache_dir)
+
+
+def _train(args) -> int:
+    if args.fast_compile:
+        _fast_compile()
+    _compile_cache(args)
+    if args.x64:
+        import jax
+
+        jax.config.update("jax_enable_x64", True)
+    from mjx_ctrl import train
+
+    name = args.preset or args.task
+    cfg = train.build_config(
+        name, controller=args.controller, impedance=args.impedance, robot=args.robot, num_envs=args.num_envs,
+        num_timesteps=args.timesteps, num_evals=args.num_evals, seed=args.seed, randomize=args.randomize,
+        env_overrides={"substeps": args.substeps} if args.substeps else None,
+    )
+    if cfg["task"] != args.task:
+        print(f"preset {name!r} is a {cfg['task']} preset, not {args.task}", file=sys.stderr)
+        return 2
+    result = train.train(name, args.out, config=cfg, video=not args.no_video)
+    final = result.history[-1] if result.history else {}
+    print(f"done in {result.train_time:.1f} s: return {final.get('eval/episode_reward', float('nan')):.3f}, "
+          f"success rate {final.get('eval/episode_solved', float('nan')):.1%}; saved to {args.out}")
+    for k, v in sorted(result.files.items()):
+        print(f"  {k}: {v}")
+    return 0
+
+
+def _evaluate(args) -> int:
+    if args.fast_compile:
+        _fast_compile()
+    _compile_cache(args)
+    import json
+
+    from mjx_ctrl import train
+
+    stats = train.evaluate(args.dir, num_episodes=args.episodes, seed=args.seed,
+                           deterministic=not args.stochastic)
+    print(f"{args.dir}: success rate {stats['success_rate']:.1%} (at the last step {stats['final_success_rate']:.1%}),"
+          f" return {stats['return_mean']:.3f} ± {stats['return_std']:.3f} over {stats['episodes']} episodes")
+    if args.json:
+        print(json.dumps(stats))
+    return 0
+
+
+def _cache_args(p) -> None:
+    p.add_argument("--cache-dir", default=None, metavar="DIR",
+                   help="persistent compilation cache (default $MJX_CTRL_CACHE_DIR or ~/.cache/mjx_ctrl/xla); "
+                        "evaluate reuses train's compiled eval when --episodes equals the preset's eval batch")
+    p.add_argument("--no-cache", action="store_true", help="no persistent compilation cache")
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="mjx-ctrl", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="cmd", required=True)
     demo = sub.add_parser("demo", help="many Panda arms reaching random targets with OSC_POSE")
     demo.add_argument("--arms", type=int, default=1024)
-    demo.add_argument("--steps", type=int, default=40, help="policy steps (20 Hz)")
+    demo.add_argument("--steps", type=int, default=60, help="policy steps (20 Hz)")
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--x64", action="store_true", help="float64 (default float32)")
     demo.add_argument("--plot", default="demo_tracking.png", help="PNG path ('' to skip)")
+    _cache_args(demo)
+
+    tr = sub.add_parser("train", help="Brax PPO on a controller-action task; saves params, curve, video")
+    tr.add_argument("task", choices=("reach", "pick_cube"))
+    tr.add_argument("--preset", default=None, help="preset name (default: the task's; e.g. reach_tiny)")
+    tr.add_argument("--controller", default=None, help="arm controller (default OSC_POSE)")
+    tr.add_argument("--impedance", default=None, choices=("fixed", "variable", "variable_kp"))
+    tr.add_argument("--robot", default=None, choices=("panda", "ur5e"), help="reach only")
+    tr.add_argument("--num-envs", type=int, default=None)
+    tr.add_argument("--timesteps", type=int, default=None, help="env steps")
+    tr.add_argument("--num-evals", type=int, default=None)
+    tr.add_argument("--substeps", type=int, default=None, help="physics substeps per env step")
+    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--randomize", action="store_true", help="domain randomization (masses, damping, kp)")
+    tr.add_argument("--out", required=True, help="run directory")
+    tr.add_argument("--no-video", action="store_true")
+    tr.add_argument("--x64", action="store_true")
+    tr.add_argument("--fast-compile", action="store_true",
+                    help=f"XLA:CPU: skip expensive LLVM passes ({_FAST_COMPILE_FLAG}): ~40%% faster compiles")
+    _cache_args(tr)
+    ev = sub.add_parser("evaluate", help="success rate and return of a saved run")
+    ev.add_argument("dir")
+    ev.add_argument("--episodes", type=int, default=128)
+    ev.add_argument("--seed", type=int, default=1)
+    ev.add_argument("--stochastic", action="store_true", help="sample actions (default: the mean action)")
+    ev.add_argument("--json", action="store_true", help="also print the numbers as JSON")
+    ev.add_argument("--fast-compile", action="store_true")
+    _cache_args(ev)
     args = p.parse_args(argv)
     if args.cmd == "demo":
         return _demo(args)
+    if args.cmd == "train":
+        return _train(args)
+    if args.cmd == "evaluate":
+        return _evaluate(args)
     return 2
 
 

@@ -1,0 +1,467 @@
+"""Brax PPO on the controller-action tasks: presets, training, evaluation, saved runs.
+
+::
+
+    from mjx_ctrl import train
+    result = train.train("reach", out_dir="runs/reach", num_envs=256, num_timesteps=2_000_000)
+    print(train.evaluate("runs/reach"))
+
+A run directory holds ``config.json`` (task, env and PPO settings: enough to rebuild the env and the
+networks), ``params.pkl`` (``brax.io.model.save_params`` of ``(normalizer, policy, value)`` params),
+``metrics.json`` (every eval), ``reward_curve.png`` and, where MuJoCo can render (an OpenGL context:
+``MUJOCO_GL=egl`` on a headless GPU machine), ``rollout.gif``.
+
+Success rate = ``eval/episode_solved``: the fraction of eval episodes with at least one successful step;
+``eval/final_success``: the fraction successful at the last step.
+
+jax >= 0.10 removed ``jax.device_put_replicated``, which brax 0.14.2's ``ppo.train`` calls; importing this
+module installs the stand-in from :mod:`mjx_ctrl.envs._brax_compat` only when jax lacks it.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import functools
+import json
+import math
+import os
+import time
+from typing import Any, Callable, Dict, List, Optional, Tuple
+
+import mjx_ctrl  # noqa: F401  (XLA:CPU flag before jax starts)
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from mjx_ctrl import envs
+from mjx_ctrl.envs import _brax_compat
+
+_brax_compat.install()
+
+PRESETS: Dict[str, Dict[str, Any]] = {
+    # Reach, robosuite timing (25 x 2 ms, 20 Hz), 5 s episodes. Sized for one GPU.
+    "reach": {
+        "task": "reach",
+        "env": {"robot": "panda", "substeps": 25},
+        "episode_length": 100,
+        "network": {"policy_hidden": [128, 128], "value_hidden": [256, 256]},
+        "ppo": {
+            "num_timesteps": 2_000_000, "num_envs": 1024, "batch_size": 256, "num_minibatches": 8,
+            "unroll_length": 10, "num_updates_per_batch": 8, "learning_rate": 5e-4, "entropy_cost": 1e-3,
+            "discounting": 0.95, "reward_scaling": 10.0, "normalize_observations": True, "num_evals": 10,
+            "max_grad_norm": 1.0, "num_eval_envs": 256,
+        },
+    },
+    # A CPU-sized Reach (tests, smoke runs): 10 x 2 ms substeps (50 Hz), 1 s episodes, closer targets.
+    "reach_tiny": {
+        "task": "reach",
+        "env": {"robot": "panda", "substeps": 10, "target_low": [-0.1, -0.1, -0.05], "target_high": [0.1, 0.1, 0.1],
+                "init_noise": 0.02},
+        "episode_length": 50,
+        "network": {"policy_hidden": [64, 64], "value_hidden": [64, 64]},
+        "ppo": {
+            "num_timesteps": 60_000, "num_envs": 64, "batch_size": 64, "num_minibatches": 4,
+            "unroll_length": 10, "num_updates_per_batch": 8, "learning_rate": 1e-3, "entropy_cost": 1e-3,
+            "discounting": 0.9, "reward_scaling": 10.0, "normalize_observations": True, "num_evals": 4,
+            "max_grad_norm": 1.0, "num_eval_envs": 64,
+        },
+    },
+    # PickCube / Lift: Panda + gripper + cube, robosuite timing, 10 s episodes.
+    "pick_cube": {
+        "task": "pick_cube",
+        "env": {"substeps": 25},
+        "episode_length": 200,
+        "network": {"policy_hidden": [256, 256], "value_hidden": [256, 256, 256]},
+        "ppo": {
+            "num_timesteps": 20_000_000, "num_envs": 2048, "batch_size": 512, "num_minibatches": 32,
+            "unroll_length": 10, "num_updates_per_batch": 8, "learning_rate": 3e-4, "entropy_cost": 1e-2,
+            "discounting": 0.97, "reward_scaling": 1.0, "normalize_observations": True, "num_evals": 10,
+            "max_grad_norm": 1.0, "num_eval_envs": 256,
+        },
+    },
+}
+
+
+def preset(name: str) -> Dict[str, Any]:
+    """A deep copy of ``PRESETS[name]``."""
+    if name not in PRESETS:
+        raise ValueError(f"preset: unknown {name!r}; expected one of {sorted(PRESETS)}")
+    return copy.deepcopy(PRESETS[name])
+
+
+def make_env(task: str, **env_kwargs) -> envs.ControlledEnv:
+    """The task env (``"reach"`` or ``"pick_cube"``) with its keyword arguments."""
+    if task not in envs.TASKS:
+        raise ValueError(f"task: unknown {task!r}; expected one of {sorted(envs.TASKS)}")
+    return envs.TASKS[task](**env_kwargs)
+
+
+def _fit_batch(num_envs: int, batch_size: int, num_minibatches: int) -> int:
+    """Smallest batch_size >= the given one with ``batch_size * num_minibatches % num_envs == 0`` (ppo.train)."""
+    step = num_envs * num_minibatches // math.gcd(num_envs, num_minibatches)  # lcm
+    total = max(1, math.ceil(batch_size * num_minibatches / step)) * step
+    return total // num_minibatches
+
+
+def _network_factory(network: Dict[str, Any]):
+    from brax.training.agents.ppo import networks as ppo_networks
+
+    return functools.partial(
+        ppo_networks.make_ppo_networks,
+        policy_hidden_layer_sizes=tuple(network["policy_hidden"]),
+        value_hidden_layer_sizes=tuple(network["value_hidden"]),
+    )
+
+
+def build_config(
+    task_or_preset: str = "reach",
+    controller: Optional[str] = None,
+    impedance: Optional[str] = None,
+    robot: Optional[str] = None,
+    num_envs: Optional[int] = None,
+    num_timesteps: Optional[int] = None,
+    num_evals: Optional[int] = None,
+    seed: int = 0,
+    randomize: bool = False,
+    env_overrides: Optional[Dict[str, Any]] = None,
+    ppo_overrides: Optional[Dict[str, Any]] = None,
+) -> Dict[str, Any]:
+    """A complete, JSON-serialisable run configuration from a preset and overrides."""
+    cfg = preset(task_or_preset)
+    cfg["preset"] = task_or_preset
+    env_kw = cfg["env"]
+    if controller is not None:
+        env_kw["controller"] = controller
+    if impedance is not None:
+        env_kw["impedance"] = impedance
+    if robot is not None:
+        if cfg["task"] != "reach":
+            raise ValueError("robot: only the reach task has a robot choice")
+        env_kw["robot"] = robot
+    env_kw.update(env_overrides or {})
+    ppo = cfg["ppo"]
+    if num_envs is not None:
+        ppo["num_envs"] = int(num_envs)
+        ppo["num_eval_envs"] = min(ppo["num_eval_envs"], max(int(num_envs), 16))
+    if num_timesteps is not None:
+        ppo["num_timesteps"] = int(num_timesteps)
+    if num_evals is not None:
+        ppo["num_evals"] = int(num_evals)
+    ppo.update(ppo_overrides or {})
+    ppo["batch_size"] = _fit_batch(ppo["num_envs"], ppo["batch_size"], ppo["num_minibatches"])
+    ppo["seed"] = int(seed)
+    cfg["randomize"] = bool(randomize)
+    return cfg
+
+
+@dataclasses.dataclass
+class TrainResult:
+    env: Any
+    config: Dict[str, Any]
+    params: Any  # (normalizer, policy, value)
+    make_policy: Callable
+    history: List[Dict[str, Any]]  # one entry per eval: {"step", "time", metrics...}
+    train_time: float  # s, wall clock of ppo.train (compilation included)
+    out_dir: Optional[str] = None
+    files: Dict[str, str] = dataclasses.field(default_factory=dict)
+    notes: List[str] = dataclasses.field(default_factory=list)
+
+
+def _scalar_metrics(metrics: Dict[str, Any]) -> Dict[str, float]:
+    out = {}
+    for k, v in metrics.items():
+        try:
+            out[k] = float(np.asarray(v))
+        except (TypeError, ValueError):
+            pass
+    return out
+
+
+def _printer(t0: float):
+    def show(step: int, m: Dict[str, float]) -> None:
+        sps = m.get("training/sps", float("nan"))
+        print(f"[{time.time() - t0:7.1f} s] step {step:>10,}  return {m['eval/episode_reward']:9.3f}"
+              f" ± {m['eval/episode_reward_std']:.3f}  success {m['eval/episode_solved']:6.1%}"
+              f" (last step {m['eval/final_success']:6.1%})  final dist {m['eval/final_distance']:.4f}"
+              f"  train sps {sps:,.0f}", flush=True)
+
+    return show
+
+
+def _strong(tree: Any) -> Any:
+    """Params as plain (non-weakly-typed) device arrays, so one compiled eval serves every eval."""
+    return jax.tree.map(lambda x: jnp.asarray(np.asarray(x)), tree)
+
+
+def train(
+    task_or_preset: str = "reach",
+    out_dir: Optional[str] = None,
+    *,
+    config: Optional[Dict[str, Any]] = None,
+    progress: Optional[Callable[[int, Dict[str, float]], None]] = "print",
+    video: bool = True,
+    **config_kwargs,
+) -> TrainResult:
+    """Trains PPO on a task preset (``"reach"``, ``"reach_tiny"``, ``"pick_cube"``).
+
+    ``config_kwargs`` go to :func:`build_config` (``controller``, ``impedance``, ``robot``, ``num_envs``,
+    ``num_timesteps``, ``num_evals``, ``seed``, ``randomize``, ``env_overrides``, ``ppo_overrides``), or pass
+    a complete ``config``. With ``out_dir`` the run is saved there (see the module docstring).
+    ``progress``: ``"print"`` (default), None, or ``fn(step, metrics)``, called after every eval.
+
+    Evals (``num_evals`` of them, the first at step 0) run here, not in Brax's evaluator (``ppo.train`` gets
+    ``run_evals=False``): ``num_eval_envs`` fresh episodes of the deterministic policy, one compiled
+    function for all evals (Brax's evaluator compiles twice: its normaliser's ``std_eps`` changes weak type
+    after the first update). Metrics: ``eval/episode_reward`` (+ ``_std``), ``eval/episode_solved`` (success
+    rate), ``eval/final_success``, ``eval/final_distance``.
+    """
+    from brax.training.agents.ppo import train as ppo
+
+    cfg = config if config is not None else build_config(task_or_preset, **config_kwargs)
+    env = make_env(cfg["task"], **cfg["env"])
+    ppo_kw = dict(cfg["ppo"])
+    num_eval_envs = int(ppo_kw.pop("num_eval_envs", 128))
+    randomization_fn = envs.make_randomization_fn() if cfg.get("randomize") else None
+    t0 = time.time()
+    history: List[Dict[str, Any]] = []
+    shower = _printer(t0) if progress == "print" else progress
+    evaluator: Dict[str, Any] = {}
+    eval_key = [jax.random.PRNGKey(int(ppo_kw.get("seed", 0)) + 12345)]
+
+    def policy_params_fn(step, make_policy, params):  # called at step 0 and after every training chunk
+        if "fn" not in evaluator:
+            evaluator["fn"] = make_evaluator(env, make_policy, num_eval_envs, cfg["episode_length"])
+        eval_key[0], k = jax.random.split(eval_key[0])
+        stats = evaluator["fn"](_strong(params), k)
+        history.append({"step": int(step), "time": time.time() - t0,
+                        **{f"eval/{k_}": v for k_, v in _eval_metrics(stats).items()}})
+        if step == 0 and shower is not None:  # later entries are shown with their training metrics
+            shower(0, history[-1])
+
+    def progress_fn(step, metrics):  # right after policy_params_fn for the same step (run_evals=False)
+        entry = history[-1] if history and history[-1]["step"] == int(step) else None
+        if entry is None:
+            return
+        entry.update({k: v for k, v in _scalar_metrics(metrics).items() if not k.startswith("eval/")})
+        if shower is not None:
+            shower(int(step), entry)
+
+    if progress == "print":
+        print(f"training {cfg['preset']}: {type(env).__name__}, controller {env.arm_controller.name}"
+              f" ({getattr(env.arm_controller, 'impedance_mode', 'fixed')}), action {env.action_size}, "
+              f"obs {env.observation_size}, {env.substeps} substeps/step, {ppo_kw['num_envs']} envs, "
+              f"{ppo_kw['num_timesteps']:,} steps, devices {jax.devices()}", flush=True)
+    make_policy, params, _ = ppo.train(
+        environment=env,
+        episode_length=cfg["episode_length"],
+        wrap_env_fn=envs.wrap_for_training,
+        randomization_fn=randomization_fn,
+        network_factory=_network_factory(cfg["network"]),
+        progress_fn=progress_fn,
+        policy_params_fn=policy_params_fn,
+        run_evals=False,
+        num_eval_envs=1,
+        **ppo_kw,
+    )
+    train_time = time.time() - t0
+    result = TrainResult(env=env, config=cfg, params=params, make_policy=make_policy, history=history,
+                         train_time=train_time, out_dir=out_dir)
+    if out_dir is not None:
+        save_run(result, out_dir, video=video)
+    return result
+
+
+def _eval_metrics(stats: Dict[str, float]) -> Dict[str, float]:
+    return {
+        "episode_reward": stats["return_mean"], "episode_reward_std": stats["return_std"],
+        "episode_solved": stats["success_rate"], "final_success": stats["final_success_rate"],
+        "final_distance": stats["final_distance_mean"], "eval_time_s": stats["eval_time_s"],
+    }
+
+
+# -- saved runs ---------------------------------------------------------------------------------------
+def save_run(result: TrainResult, out_dir: str, video: bool = True) -> None:
+    from brax.io import model as brax_model
+
+    os.makedirs(out_dir, exist_ok=True)
+    files = result.files
+    cfg = dict(result.config, train_time_s=result.train_time)
+    files["config"] = os.path.join(out_dir, "config.json")
+    with open(files["config"], "w") as f:
+        json.dump(cfg, f, indent=2)
+    files["params"] = os.path.join(out_dir, "params.pkl")
+    brax_model.save_params(files["params"], jax.tree.map(np.asarray, result.params))
+    files["metrics"] = os.path.join(out_dir, "metrics.json")
+    with open(files["metrics"], "w") as f:
+        json.dump(result.history, f, indent=1)
+    try:
+        files["curve"] = plot_curve(result.history, os.path.join(out_dir, "reward_curve.png"),
+                                    title=f"{cfg['preset']}: {result.env.arm_controller.name}")
+    except Exception as e:  # pragma: no cover - matplotlib problems
+        result.notes.append(f"no reward curve: {e}")
+    if video:
+        path, note = render_rollout(result.env, result.make_policy, result.params, cfg["episode_length"],
+                                    os.path.join(out_dir, "rollout.gif"))
+        if path:
+            files["video"] = path
+        result.notes.append(note)
+        print(note, flush=True)
+
+
+def plot_curve(history: List[Dict[str, Any]], path: str, title: str = "") -> str:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    h = [e for e in history if "eval/episode_reward" in e]
+    steps = np.array([e["step"] for e in h], float)
+    ret = np.array([e["eval/episode_reward"] for e in h])
+    std = np.array([e.get("eval/episode_reward_std", 0.0) for e in h])
+    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    ax.plot(steps, ret, "o-", label="eval return")
+    ax.fill_between(steps, ret - std, ret + std, alpha=0.25)
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("episode return")
+    ax.grid(True, alpha=0.3)
+    if any("eval/episode_solved" in e for e in h):
+        ax2 = ax.twinx()
+        ax2.plot(steps, [100 * e.get("eval/episode_solved", np.nan) for e in h], "s--", color="tab:green",
+                 label="success rate")
+        ax2.set_ylabel("success rate [%]")
+        ax2.set_ylim(-2, 102)
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def load_run(run_dir: str):
+    """``(env, config, params, make_policy)`` of a saved run."""
+    from brax.io import model as brax_model
+    from brax.training.acme import running_statistics
+    from brax.training.agents.ppo import networks as ppo_networks
+
+    with open(os.path.join(run_dir, "config.json")) as f:
+        cfg = json.load(f)
+    env = make_env(cfg["task"], **cfg["env"])
+    params = brax_model.load_params(os.path.join(run_dir, "params.pkl"))
+    normalize = running_statistics.normalize if cfg["ppo"].get("normalize_observations") else (lambda x, y: x)
+    nets = _network_factory(cfg["network"])(env.observation_size, env.action_size, preprocess_observations_fn=normalize)
+    make_policy = ppo_networks.make_inference_fn(nets)
+    return env, cfg, params, make_policy
+
+
+def evaluate(
+    run: Any,
+    num_episodes: int = 128,
+    seed: int = 1,
+    deterministic: bool = True,
+    episode_length: Optional[int] = None,
+) -> Dict[str, float]:
+    """Success rate and return of a policy: ``run`` is a run directory or a :class:`TrainResult`.
+
+    Runs ``num_episodes`` fresh episodes in parallel (one batch) for the task's episode length. Returns
+    ``success_rate`` (episodes with a successful step), ``final_success_rate`` (successful at the last
+    step), ``return_mean``/``return_std``, ``final_distance_mean`` (m: EE-target distance for reach,
+    EE-cube for pick_cube), ``episodes``, ``eval_time_s`` (compilation included on a first call).
+    """
+    if isinstance(run, TrainResult):
+        env, cfg, params, make_policy = run.env, run.config, run.params, run.make_policy
+    else:
+        env, cfg, params, make_policy = load_run(run)
+    T = int(episode_length or cfg["episode_length"])
+    fn = make_evaluator(env, make_policy, num_episodes, T, deterministic)
+    return fn(_strong(params), jax.random.PRNGKey(seed))
+
+
+def make_evaluator(env, make_policy, num_episodes: int, episode_length: int, deterministic: bool = True):
+    """``fn(params, key) -> stats`` running ``num_episodes`` episodes of ``make_policy(params)`` (jitted once)."""
+
+    @jax.jit
+    def run(params, key):
+        policy = make_policy(params, deterministic=deterministic)
+        k_reset, k_act = jax.random.split(key)
+        state = jax.vmap(env.reset)(jax.random.split(k_reset, num_episodes))
+
+        def body(carry, k):
+            s, ret, solved, alive = carry
+            a, _ = policy(s.obs, k)
+            s = jax.vmap(env.step)(s, a)
+            ret = ret + alive * s.reward
+            succ = s.metrics.get("success", jnp.zeros_like(s.reward))
+            solved = jnp.maximum(solved, alive * succ)
+            alive = alive * (1.0 - s.done)
+            return (s, ret, solved, alive), None
+
+        z = jnp.zeros(num_episodes)
+        (s, ret, solved, alive), _ = jax.lax.scan(
+            body, (state, z, z, jnp.ones(num_episodes)), jax.random.split(k_act, episode_length))
+        final = s.metrics.get("success", z)
+        dist = s.metrics.get("distance", s.metrics.get("reach_dist", jnp.full(num_episodes, jnp.nan)))
+        return ret, solved, final, dist
+
+    def fn(params, key) -> Dict[str, float]:
+        t0 = time.time()
+        ret, solved, final, dist = jax.device_get(run(params, key))
+        return {
+            "success_rate": float(np.mean(solved)),
+            "final_success_rate": float(np.mean(final)),
+            "return_mean": float(np.mean(ret)),
+            "return_std": float(np.std(ret)),
+            "final_distance_mean": float(np.mean(dist)),
+            "episodes": int(num_episodes),
+            "eval_time_s": time.time() - t0,
+        }
+
+    return fn
+
+
+def render_rollout(env, make_policy, params, episode_length: int, path: str, width: int = 320, height: int = 240,
+                   seed: int = 0) -> Tuple[Optional[str], str]:
+    """One deterministic episode rendered with ``mujoco.Renderer`` to a GIF (PIL).
+
+    Returns ``(path or None, message)``; never raises (no OpenGL context -> ``(None, reason)``).
+    """
+    try:
+        import mujoco
+        from PIL import Image
+
+        renderer = mujoco.Renderer(env.mj_model, height, width)
+    except Exception as e:  # no GL context, no PIL, ...
+        return None, f"no rollout video: rendering unavailable ({type(e).__name__}: {e}); try MUJOCO_GL=egl"
+    try:
+        policy = make_policy(params, deterministic=True)
+        reset, step = jax.jit(env.reset), jax.jit(env.step)
+        act = jax.jit(lambda o, k: policy(o[None], k)[0][0])
+        s = reset(jax.random.PRNGKey(seed))
+        mj_data = mujoco.MjData(env.mj_model)
+        frames = []
+        key = jax.random.PRNGKey(seed + 1)
+        for _ in range(episode_length):
+            key, k = jax.random.split(key)
+            s = step(s, act(s.obs, k))
+            d = s.pipeline_state.data
+            mj_data.qpos[:] = np.asarray(d.qpos)
+            mj_data.qvel[:] = np.asarray(d.qvel)
+            mujoco.mj_forward(env.mj_model, mj_data)
+            renderer.update_scene(mj_data)
+            target = s.pipeline_state.task.get("target_pos")
+            if target is not None and renderer.scene.ngeom < renderer.scene.maxgeom:
+                g = renderer.scene.geoms[renderer.scene.ngeom]
+                mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_SPHERE, np.array([0.02, 0, 0]), np.asarray(target, float),
+                                    np.eye(3).ravel(), np.array([1.0, 0.2, 0.2, 0.8], np.float32))
+                renderer.scene.ngeom += 1
+            frames.append(Image.fromarray(renderer.render()))
+        frames[0].save(path, save_all=True, append_images=frames[1:], duration=int(1000 * env.dt), loop=0)
+        return path, f"wrote rollout video {path} ({len(frames)} frames)"
+    except Exception as e:
+        return None, f"no rollout video: rendering failed ({type(e).__name__}: {e})"
+    finally:
+        try:
+            renderer.close()
+        except Exception:
+            pass
