@@ -179,3 +179,10 @@ def _put(mj):
 @pytest.fixture(scope="session")
 def panda():
     return panda_arm()
+
+
+@pytest.fixture(autouse=True)
+def _float32_by_default():
+    """Every test starts on the default float32 path; float64 only inside ``precision("float64")``."""
+    jax.config.update("jax_enable_x64", False)
+    yield

@@ -22,7 +22,8 @@ def panda64():
         m = mjx.put_model(mj)
         d = mjx.make_data(m)
         d = sim.prepare(m, d.replace(qpos=d.qpos.at[:7].set(jnp.asarray(models.PANDA_INIT_QPOS))))
-        yield mj, arm, m, d
+    # float64 arrays, but x64 is not left on for the module: each test enters precision("float64") itself
+    return mj, arm, m, d
 
 
 def _rollout(ctrl, m, d, actions, substeps=25, grip=None):
