@@ -24,6 +24,14 @@ if REPO not in sys.path:
 
 from mjx_ctrl import models  # noqa: E402
 
+
+@pytest.fixture(autouse=True)
+def _float64_for_this_module():
+    """These tests compare MJX with C MuJoCo in float64 (conftest's default is float32 per test)."""
+    jax.config.update("jax_enable_x64", True)
+    yield
+    jax.config.update("jax_enable_x64", False)
+
 FIXTURE = os.path.join(REPO, "tests", "fixtures", "panda_model_ref.npz")
 RTOL, ATOL = 1e-6, 1e-9
 KEYS = ("jacp", "jacr", "M", "bias", "rel_pos", "rel_mat")
