@@ -89,7 +89,7 @@ def _random_states(mj, B, seed=0):
     return qpos, qvel
 
 
-def bench_controllers(batches, names, dtypes, log):
+def bench_controllers(batches, names, dtypes, log, save=lambda: None, rows=None):
     import jax
     import jax.numpy as jnp
     from mujoco import mjx
@@ -97,7 +97,7 @@ def bench_controllers(batches, names, dtypes, log):
     import mjx_ctrl
     from mjx_ctrl import sim
 
-    rows = []
+    rows = [] if rows is None else rows
     for dtype in dtypes:
         jax.config.update("jax_enable_x64", dtype == "float64")
         mj, arm, _ = _panda_setup("arm")
@@ -121,13 +121,14 @@ def bench_controllers(batches, names, dtypes, log):
                 row = {"section": "controller", "controller": name, "dtype": dtype, "batch": B,
                        "compile_s": comp, "us_per_call": dt * 1e6, "arm_evals_per_s": B / dt}
                 rows.append(row)
+                save()
                 log(f"controller {name:14s} {dtype}  B={B:6d}  {B / dt / 1e6:8.3f} M arm-evals/s  "
                     f"{dt * 1e3:8.3f} ms/call  compile {comp:5.1f} s")
     jax.config.update("jax_enable_x64", False)
     return rows
 
 
-def bench_loop(batches, scenes, substeps, log, policy_steps=3):
+def bench_loop(batches, scenes, substeps, log, policy_steps=3, save=lambda: None, rows=None):
     import jax
     import jax.numpy as jnp
     from mujoco import mjx
@@ -135,7 +136,7 @@ def bench_loop(batches, scenes, substeps, log, policy_steps=3):
     import mjx_ctrl
     from mjx_ctrl import sim
 
-    rows = []
+    rows = [] if rows is None else rows
     for scene in scenes:
         mj, arm, grip = _panda_setup(scene)
         m = mjx.put_model(mj)
@@ -165,6 +166,7 @@ def bench_loop(batches, scenes, substeps, log, policy_steps=3):
                    "physics_only_substeps_per_s": B * substeps / t0,
                    "controller_share": max(0.0, 1.0 - t0 / t1)}
             rows.append(row)
+            save()
             log(f"loop {scene:8s} B={B:6d}  {row['substeps_per_s'] / 1e3:9.1f} k substeps/s "
                 f"({row['policy_steps_per_s']:9.0f} policy steps/s)  physics only "
                 f"{row['physics_only_substeps_per_s'] / 1e3:9.1f} k/s  controller share "
@@ -192,6 +194,10 @@ def bench_robosuite(python, log):
     return ref
 
 
+def _ratio(x: float) -> str:
+    return f"{x:,.0f}×" if x >= 10 else f"{x:.2g}×"
+
+
 def table(result) -> str:
     """The markdown table the README shows."""
     ref = {r["controller"]: r for r in (result.get("robosuite") or {}).get("rows", [])}
@@ -201,20 +207,22 @@ def table(result) -> str:
              "|---|---|---|---|---|---|---|"]
     for r in result["controller"]:
         rs = ref.get(r["controller"])
-        ratio = f"{r['arm_evals_per_s'] * rs['run_controller_us'] * 1e-6:,.0f}×" if rs else "–"
+        ratio = _ratio(r['arm_evals_per_s'] * rs['run_controller_us'] * 1e-6) if rs else "–"
         lines.append(f"| {r['controller']} | {r['dtype']} | {r['batch']} | {r['arm_evals_per_s']:,.0f} | "
                      f"{r['us_per_call']:,.1f} | {ratio} | {r['compile_s']:.1f} |")
     lines += ["", "| closed loop (OSC_POSE + GRIP) | B | substeps/s | policy steps/s | physics only substeps/s | "
               "controller share | × robosuite env.step | compile s |", "|---|---|---|---|---|---|---|---|"]
     rs = ref.get("OSC_POSE")
     for r in result["loop"]:
-        ratio = f"{r['policy_steps_per_s'] / rs['env_steps_per_s']:,.0f}×" if rs else "–"
+        ratio = _ratio(r['policy_steps_per_s'] / rs['env_steps_per_s']) if rs else "–"
         name = "Panda" if r["scene"] == "arm" else "Panda + table + cube"
         lines.append(f"| {name} | {r['batch']} | {r['substeps_per_s']:,.0f} | {r['policy_steps_per_s']:,.0f} | "
                      f"{r['physics_only_substeps_per_s']:,.0f} | {100 * r['controller_share']:.1f} % | {ratio} | "
                      f"{r['compile_s']:.1f} |")
     if ref:
-        lines += ["", "robosuite 1.5.1 (same machine, one env): " + ", ".join(
+        where = (f"measured on the CPU run {result['robosuite']['source']}" if result["robosuite"].get("source")
+                 else "same machine")
+        lines += ["", f"robosuite 1.5.1 ({where}, one env): " + ", ".join(
             f"{k} run_controller {v['run_controller_us']:.0f} µs, env.step {v['env_steps_per_s']:.0f}/s"
             for k, v in ref.items())]
     return "\n".join(lines)
@@ -268,6 +276,9 @@ def main():
     p.add_argument("--substeps", type=int, default=25)
     p.add_argument("--robosuite-python", default=os.environ.get("ROBOSUITE_PYTHON"),
                    help="interpreter of a venv with robosuite 1.5.1 + mujoco 3.3.7 (or $ROBOSUITE_PYTHON)")
+    p.add_argument("--robosuite-from", default=None, metavar="JSON",
+                   help="take the robosuite rows from an earlier result (e.g. the CPU run, on a GPU machine "
+                        "without robosuite); the table says where they came from")
     p.add_argument("--skip", nargs="*", default=[], choices=["controller", "loop", "robosuite"])
     p.add_argument("--out", default=os.path.join(HERE, "results"))
     p.add_argument("--tag", default=None, help="file name stem (default: platform)")
@@ -287,16 +298,29 @@ def main():
               "controller": [], "loop": [], "robosuite": None}
     log(f"# mjx_ctrl benchmarks on {result['device']['device']} ({result['device']['platform']}), "
         f"jax {result['device']['jax']}")
-    if "robosuite" not in args.skip:
-        result["robosuite"] = bench_robosuite(args.robosuite_python, log)
-    if "controller" not in args.skip:
-        result["controller"] = bench_controllers(batches, args.controllers, args.dtypes, log)
-    if "loop" not in args.skip:
-        result["loop"] = bench_loop(loop_batches, args.scenes, args.substeps, log)
     os.makedirs(args.out, exist_ok=True)
     tag = args.tag or result["device"]["platform"]
-    with open(os.path.join(args.out, f"{tag}.json"), "w") as f:
-        json.dump(result, f, indent=1)
+
+    def save():  # after every row, so a run cut short still leaves its numbers
+        with open(os.path.join(args.out, f"{tag}.json"), "w") as f:
+            json.dump(result, f, indent=1)
+
+    if args.robosuite_from:
+        with open(args.robosuite_from) as f:
+            ref = json.load(f).get("robosuite")
+        if ref:
+            ref = dict(ref, source=os.path.basename(args.robosuite_from))
+            log(f"robosuite: rows taken from {ref['source']} (measured there, not on this machine)")
+        result["robosuite"] = ref
+    elif "robosuite" not in args.skip:
+        result["robosuite"] = bench_robosuite(args.robosuite_python, log)
+    save()
+    if "controller" not in args.skip:
+        result["controller"] = bench_controllers(batches, args.controllers, args.dtypes, log, save,
+                                                 rows=result["controller"])
+    if "loop" not in args.skip:
+        result["loop"] = bench_loop(loop_batches, args.scenes, args.substeps, log, save=save, rows=result["loop"])
+    save()
     png = plot(result, os.path.join(args.out, f"{tag}.png"))
     md = table(result)
     with open(os.path.join(args.out, f"{tag}.md"), "w") as f:

@@ -2,7 +2,8 @@
 
 jax 0.7-0.10's XLA:CPU "fusion emitters" make vmapped MJX steps ~1000x slower than jax 0.6.2. The
 default install pins jax 0.6.2; on a newer jax this module appends ``--xla_cpu_use_fusion_emitters=false``
-to ``XLA_FLAGS`` before jax starts (GPU backends ignore the flag). Set ``MJX_CTRL_KEEP_XLA_FLAGS=1`` to
+to ``XLA_FLAGS`` before jax starts (GPU backends ignore the flag). jaxlib >= 0.11 removed the flag
+and aborts on it, so it is set only for jaxlib 0.7-0.10. Set ``MJX_CTRL_KEEP_XLA_FLAGS=1`` to
 leave ``XLA_FLAGS`` untouched.
 """
 
@@ -24,7 +25,8 @@ def _version(pkg: str) -> tuple[int, ...]:
 
 
 def needs_flag() -> bool:
-    return _version("jaxlib") >= (0, 7)
+    """jaxlib 0.7-0.10 only: jaxlib 0.11 no longer knows the flag (XLA aborts on an unknown XLA_FLAGS entry)."""
+    return (0, 7) <= _version("jaxlib") < (0, 11)
 
 
 def configure() -> None:
