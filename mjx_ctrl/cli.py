@@ -14,6 +14,7 @@ writes a PNG of the tracking.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 
@@ -166,7 +167,8 @@ def _train(args) -> int:
     if cfg["task"] != args.task:
         print(f"preset {name!r} is a {cfg['task']} preset, not {args.task}", file=sys.stderr)
         return 2
-    result = train.train(name, args.out, config=cfg, video=not args.no_video)
+    limit = args.time_limit * 60.0 if args.time_limit else None
+    result = train.train(name, args.out, config=cfg, video=not args.no_video, time_limit_s=limit)
     final = result.history[-1] if result.history else {}
     print(f"done in {result.train_time:.1f} s: return {final.get('eval/episode_reward', float('nan')):.3f}, "
           f"success rate {final.get('eval/episode_solved', float('nan')):.1%}; saved to {args.out}")
@@ -189,6 +191,11 @@ def _evaluate(args) -> int:
           f" return {stats['return_mean']:.3f} ± {stats['return_std']:.3f} over {stats['episodes']} episodes")
     if args.json:
         print(json.dumps(stats))
+    if args.video:
+        env, cfg, params, make_policy = train.load_run(args.dir)
+        path, note = train.render_rollout(env, make_policy, params, cfg["episode_length"],
+                                          os.path.join(args.dir, "rollout.gif"), seed=args.seed)
+        print(note)
     return 0
 
 
@@ -224,6 +231,8 @@ def main(argv=None) -> int:
     tr.add_argument("--randomize", action="store_true", help="domain randomization (masses, damping, kp)")
     tr.add_argument("--out", required=True, help="run directory")
     tr.add_argument("--no-video", action="store_true")
+    tr.add_argument("--time-limit", type=float, default=None, metavar="MIN",
+                    help="stop at the first eval after MIN minutes and keep that policy")
     tr.add_argument("--x64", action="store_true")
     tr.add_argument("--fast-compile", action="store_true",
                     help=f"XLA:CPU: skip expensive LLVM passes ({_FAST_COMPILE_FLAG}): ~40%% faster compiles")
@@ -234,6 +243,7 @@ def main(argv=None) -> int:
     ev.add_argument("--seed", type=int, default=1)
     ev.add_argument("--stochastic", action="store_true", help="sample actions (default: the mean action)")
     ev.add_argument("--json", action="store_true", help="also print the numbers as JSON")
+    ev.add_argument("--video", action="store_true", help="also render one episode to DIR/rollout.gif")
     ev.add_argument("--fast-compile", action="store_true")
     _cache_args(ev)
     args = p.parse_args(argv)

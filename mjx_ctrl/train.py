@@ -202,6 +202,7 @@ def train(
     config: Optional[Dict[str, Any]] = None,
     progress: Optional[Callable[[int, Dict[str, float]], None]] = "print",
     video: bool = True,
+    time_limit_s: Optional[float] = None,
     **config_kwargs,
 ) -> TrainResult:
     """Trains PPO on a task preset (``"reach"``, ``"reach_tiny"``, ``"pick_cube"``).
@@ -216,6 +217,10 @@ def train(
     function for all evals (Brax's evaluator compiles twice: its normaliser's ``std_eps`` changes weak type
     after the first update). Metrics: ``eval/episode_reward`` (+ ``_std``), ``eval/episode_solved`` (success
     rate), ``eval/final_success``, ``eval/final_distance``.
+
+    With ``out_dir`` the latest params, config and metrics are also written after every eval, so a run
+    that is killed keeps its last evaluated policy. ``time_limit_s``: stop at the first eval after this
+    many seconds (wall clock, compilation included) and return that eval's policy (``notes`` says so).
     """
     from brax.training.agents.ppo import train as ppo
 
@@ -230,6 +235,8 @@ def train(
     evaluator: Dict[str, Any] = {}
     eval_key = [jax.random.PRNGKey(int(ppo_kw.get("seed", 0)) + 12345)]
 
+    latest: Dict[str, Any] = {}
+
     def policy_params_fn(step, make_policy, params):  # called at step 0 and after every training chunk
         if "fn" not in evaluator:
             evaluator["fn"] = make_evaluator(env, make_policy, num_eval_envs, cfg["episode_length"])
@@ -239,6 +246,13 @@ def train(
                         **{f"eval/{k_}": v for k_, v in _eval_metrics(stats).items()}})
         if step == 0 and shower is not None:  # later entries are shown with their training metrics
             shower(0, history[-1])
+        latest.update(make_policy=make_policy, params=params, step=int(step))
+        if out_dir is not None:
+            _save_checkpoint(out_dir, cfg, params, history)
+        if time_limit_s is not None and step > 0 and time.time() - t0 > time_limit_s:
+            if shower is not None:
+                shower(int(step), history[-1])
+            raise _TimeUp()
 
     def progress_fn(step, metrics):  # right after policy_params_fn for the same step (run_evals=False)
         entry = history[-1] if history and history[-1]["step"] == int(step) else None
@@ -253,21 +267,28 @@ def train(
               f" ({getattr(env.arm_controller, 'impedance_mode', 'fixed')}), action {env.action_size}, "
               f"obs {env.observation_size}, {env.substeps} substeps/step, {ppo_kw['num_envs']} envs, "
               f"{ppo_kw['num_timesteps']:,} steps, devices {jax.devices()}", flush=True)
-    make_policy, params, _ = ppo.train(
-        environment=env,
-        episode_length=cfg["episode_length"],
-        wrap_env_fn=envs.wrap_for_training,
-        randomization_fn=randomization_fn,
-        network_factory=_network_factory(cfg["network"]),
-        progress_fn=progress_fn,
-        policy_params_fn=policy_params_fn,
-        run_evals=False,
-        num_eval_envs=1,
-        **ppo_kw,
-    )
+    notes = []
+    try:
+        make_policy, params, _ = ppo.train(
+            environment=env,
+            episode_length=cfg["episode_length"],
+            wrap_env_fn=envs.wrap_for_training,
+            randomization_fn=randomization_fn,
+            network_factory=_network_factory(cfg["network"]),
+            progress_fn=progress_fn,
+            policy_params_fn=policy_params_fn,
+            run_evals=False,
+            num_eval_envs=1,
+            **ppo_kw,
+        )
+    except _TimeUp:
+        make_policy, params = latest["make_policy"], latest["params"]
+        notes.append(f"stopped by time_limit_s={time_limit_s} at step {latest['step']:,} "
+                     f"(of {ppo_kw['num_timesteps']:,})")
+        print(notes[-1], flush=True)
     train_time = time.time() - t0
     result = TrainResult(env=env, config=cfg, params=params, make_policy=make_policy, history=history,
-                         train_time=train_time, out_dir=out_dir)
+                         train_time=train_time, out_dir=out_dir, notes=notes)
     if out_dir is not None:
         save_run(result, out_dir, video=video)
     return result
@@ -281,13 +302,29 @@ def _eval_metrics(stats: Dict[str, float]) -> Dict[str, float]:
     }
 
 
+class _TimeUp(Exception):
+    """Raised from the eval callback to end ``ppo.train`` at ``time_limit_s``."""
+
+
 # -- saved runs ---------------------------------------------------------------------------------------
+def _save_checkpoint(out_dir: str, cfg: Dict[str, Any], params: Any, history: List[Dict[str, Any]]) -> None:
+    """config.json, params.pkl (the latest evaluated policy) and metrics.json, as :func:`save_run` names them."""
+    from brax.io import model as brax_model
+
+    os.makedirs(out_dir, exist_ok=True)
+    with open(os.path.join(out_dir, "config.json"), "w") as f:
+        json.dump(cfg, f, indent=2)
+    brax_model.save_params(os.path.join(out_dir, "params.pkl"), jax.tree.map(np.asarray, params))
+    with open(os.path.join(out_dir, "metrics.json"), "w") as f:
+        json.dump(history, f, indent=1)
+
+
 def save_run(result: TrainResult, out_dir: str, video: bool = True) -> None:
     from brax.io import model as brax_model
 
     os.makedirs(out_dir, exist_ok=True)
     files = result.files
-    cfg = dict(result.config, train_time_s=result.train_time)
+    cfg = dict(result.config, train_time_s=result.train_time, notes=list(result.notes))
     files["config"] = os.path.join(out_dir, "config.json")
     with open(files["config"], "w") as f:
         json.dump(cfg, f, indent=2)

@@ -6,13 +6,14 @@ and actions to mjx_ctrl (MJX fwd_position + fwd_velocity, then set_goal on subst
 substep) and compares the torques substep by substep.
 
 Tolerances held (max |Δτ| over all substeps of both recorded episodes):
-* float64: 1e-5 N·m for every case, except OSC_POSE with interpolation in robosuite mode: there
-  robosuite runs its orientation ramp through float32 routines (a float32 LAPACK eigensolver inside
-  mat2quat), whose ~8e-7 rad noise reaches the torque through kp·Λ; we hold 2e-3 N·m there
-  (measured 4.9e-5 .. 7.6e-4; docs/quirks.md).
+* float64: 1e-5 N·m for every case. OSC_POSE with interpolation in robosuite mode needs robosuite's
+  float32 orientation ramp bit for bit (quirk ``euler_ramp_exact``, a host callback); without it
+  (the ramp in JAX float64) those cases are 5e-5 .. 8e-4 N·m off, which the last test shows.
 * float32 (the default path): |Δτ| <= 2e-3 (1 + |τ|) for OSC, 1e-4 (1 + |τ|) for joint-space
   controllers (measured 1.4e-3 and 4e-5).
 """
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -55,7 +56,7 @@ def test_float64(name):
     with precision("float64"):
         ctrl, m, grip = build(meta)
         tau, g = replay(ctrl, m, data, meta["substeps"], meta["goal_update_mode"], grip)
-    tol = 2e-3 if _float32_ori_ramp(meta) else 1e-5
+    tol = 1e-5
     err = np.abs(tau - data["tau"]).max()
     assert err <= tol, f"max |dtau| = {err:.3e} N·m"
     # What reaches the physics: the arm ctrl after robosuite's clip to ctrlrange.
@@ -122,3 +123,39 @@ def jax_tree_index(tree, *idx):
     import jax
 
     return jax.tree.map(lambda x: x[idx], tree)
+
+
+RAMP_CASES = [n for n in PARITY if _float32_ori_ramp(load_case(n)[0])]
+
+
+def test_the_ramp_cases_need_the_exact_float32_ramp():
+    """The JAX float64 Euler ramp (euler_ramp_exact=False) misses robosuite by more than 1e-5 N·m."""
+    assert RAMP_CASES
+    meta, data = load_case(RAMP_CASES[0])
+    with precision("float64"):
+        ctrl, m, grip = build(meta)
+        ctrl = dataclasses.replace(ctrl, quirks=mjx_ctrl.compat.Quirks(euler_ramp_exact=False))
+        tau, _ = replay(ctrl, m, data, meta["substeps"], meta["goal_update_mode"], grip)
+    err = np.abs(tau - data["tau"]).max()
+    assert 1e-5 < err < 2e-3, f"max |dtau| = {err:.3e} N·m"
+
+
+def test_euler_ramp_matches_robosuite_bit_for_bit():
+    """compat.euler_ramp (exact) equals robosuite's float32 ramp on 600 recorded random ramps, also jitted."""
+    import os
+
+    import jax
+    import jax.numpy as jnp
+
+    from conftest import FIXTURES
+
+    z = np.load(os.path.join(FIXTURES, "euler_ramp.npz"))
+    host = mjx_ctrl.compat.euler_ramp_host(z["start"], z["goal"], z["fraction"])
+    assert np.array_equal(host, z["out"].astype(host.dtype))
+    with precision("float64"):
+        f = jax.jit(jax.vmap(lambda a, b, c: mjx_ctrl.compat.euler_ramp(a, b, c, exact=True)))
+        got = np.asarray(f(jnp.asarray(z["start"]), jnp.asarray(z["goal"]), jnp.asarray(z["fraction"])))
+        assert np.array_equal(got, z["out"])
+        approx = np.asarray(jax.jit(jax.vmap(lambda a, b, c: mjx_ctrl.compat.euler_ramp(a, b, c, exact=False)))(
+            jnp.asarray(z["start"]), jnp.asarray(z["goal"]), jnp.asarray(z["fraction"])))
+    assert np.abs(approx - z["out"]).max() < 1e-5  # the JAX path is close, but not bit-exact

@@ -280,7 +280,8 @@ class OSC(base.Controller):
             if mode == "robosuite":
                 # Open loop: the interpolated orientation-error vector is used as e_o directly.
                 io = s.interp_ori
-                e_o = compat.euler_ramp(io.start, io.goal, interpolators.fraction(io, total))
+                e_o = compat.euler_ramp(io.start, io.goal, interpolators.fraction(io, total),
+                                           exact=self.quirks.euler_ramp_exact)
                 s = s._replace(interp_ori=io._replace(step=interpolators._advance(io, total), last=e_o))
             else:
                 qd_, io = interpolators.slerp(s.interp_ori, total)
