@@ -159,8 +159,8 @@ class Arm:
 class ArmState(NamedTuple):
     """The arm as robosuite's ``Controller.update()`` sees it (world frame)."""
 
-    q: jnp.ndarray  # (n,) joint positions
-    qd: jnp.ndarray  # (n,) joint velocities
+    q: jnp.ndarray  # (n,) joint positions (rad; m for slide joints)
+    qd: jnp.ndarray  # (n,) joint velocities (rad/s; m/s)
     pos: jnp.ndarray  # (3,) site position
     rot: jnp.ndarray  # (3, 3) site rotation (site frame -> world)
     vel: jnp.ndarray  # (3,) site linear velocity = J_pos_full @ qvel (all dofs)
@@ -193,7 +193,8 @@ def site_jacobian(m: mjx.Model, d: mjx.Data, site_id: int, body_id: int) -> tupl
 
 
 def read(arm: Arm, m: mjx.Model, d: mjx.Data) -> ArmState:
-    """Reads the arm state from ``d`` (after ``fwd_position`` + ``fwd_velocity``).
+    """Reads the arm state from ``d`` (after ``fwd_position`` + ``fwd_velocity``): world frame, shapes as in
+    :class:`ArmState`. Without a site, the pose is the identity and the Jacobians are zeros.
 
     Under ``jit``, quantities a controller does not use are removed by XLA, so joint-space controllers
     do not pay for Jacobians.
@@ -223,7 +224,8 @@ def base_pose(arm: Arm, d: mjx.Data) -> Optional[tuple[jnp.ndarray, jnp.ndarray]
 
 
 def base_velocity(arm: Arm, m: mjx.Model, d: mjx.Data) -> tuple[jnp.ndarray, jnp.ndarray]:
-    """World linear and angular velocity of the base site (exact zeros for a base welded to the world)."""
+    """World linear (3,) m/s and angular (3,) rad/s velocity of the base site (exact zeros for a base welded
+    to the world or no base site)."""
     if arm.base_site_id < 0 or not arm.base_moves:
         z = jnp.zeros(3, d.qvel.dtype)
         return z, z

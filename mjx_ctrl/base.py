@@ -56,20 +56,24 @@ def nums2array(nums: Any, dim: int, field: str = "value") -> np.ndarray:
 
 
 def as_tuple(x: np.ndarray) -> tuple[float, ...]:
+    """``x`` flattened into a tuple of Python floats (hashable controller fields)."""
     return tuple(float(v) for v in np.asarray(x).reshape(-1))
 
 
 def check_range(lo: np.ndarray, hi: np.ndarray, field: str) -> None:
+    """ValueError naming ``field`` unless ``lo <= hi`` elementwise."""
     if np.any(lo > hi):
         raise ValueError(f"{field}: min must be <= max, got min={lo.tolist()} max={hi.tolist()}")
 
 
 def check_nonneg(x: np.ndarray, field: str) -> None:
+    """ValueError naming ``field`` unless every entry of ``x`` is finite and >= 0."""
     if np.any(~np.isfinite(x)) or np.any(x < 0):
         raise ValueError(f"{field}: must be finite and >= 0, got {np.asarray(x).tolist()}")
 
 
 def check_choice(value: Any, choices: Sequence[Any], field: str) -> None:
+    """ValueError naming ``field`` unless ``value`` is one of ``choices``."""
     if value not in choices:
         raise ValueError(f"{field}: expected one of {list(choices)}, got {value!r}")
 
@@ -81,7 +85,10 @@ def goal_mode_id(mode: str) -> int:
 
 
 def scale_action(action, input_min, input_max, output_min, output_max):
-    """robosuite's ``scale_action``: clip to the input range, then map it affinely onto the output range."""
+    """robosuite's ``scale_action``: clip to the input range, then map it affinely onto the output range.
+
+    Elementwise; the limits broadcast against ``action`` (e.g. all ``(6,)`` for an OSC_POSE pose action).
+    """
     imin, imax = jnp.asarray(input_min), jnp.asarray(input_max)
     omin, omax = jnp.asarray(output_min), jnp.asarray(output_max)
     scale = jnp.abs(omax - omin) / jnp.abs(imax - imin)
@@ -100,6 +107,7 @@ def check_action(action: jnp.ndarray, dim: int, who: str) -> jnp.ndarray:
 
 
 def all_finite(x: jnp.ndarray) -> jnp.ndarray:
+    """Scalar bool: every entry of ``x`` is finite."""
     return jnp.all(jnp.isfinite(x))
 
 
@@ -116,7 +124,12 @@ def finite_torque(tau: jnp.ndarray, fallback: jnp.ndarray) -> jnp.ndarray:
 
 @dataclasses.dataclass(frozen=True)
 class Controller:
-    """Fields and methods common to all arm controllers (robosuite's ``Controller`` base class)."""
+    """Fields and methods common to all arm controllers (robosuite's ``Controller`` base class).
+
+    ``input_min/max``: the range the pose / joint part of an action is clipped to; ``output_min/max``: what
+    that range is scaled onto (m and rad for OSC deltas, rad for JOINT_POSITION, rad/s for JOINT_VELOCITY,
+    N·m for JOINT_TORQUE). Each is a tuple with one entry per action component of that part.
+    """
 
     arm: arm_lib.Arm
     input_min: tuple[float, ...]
@@ -130,12 +143,12 @@ class Controller:
     # -- limits --------------------------------------------------------------------------------
     @property
     def actuator_limits(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(min, max)`` torque limits of the arm actuators: their ``ctrlrange`` (N·m)."""
+        """``(min, max)`` torque limits of the arm actuators, each (n,): their ``ctrlrange`` (N·m)."""
         return np.asarray(self.arm.ctrl_min), np.asarray(self.arm.ctrl_max)
 
     @property
     def control_limits(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(low, high)`` of the action (robosuite's ``control_limits``)."""
+        """``(low, high)`` of the action, each (action_dim,) (robosuite's ``control_limits``)."""
         return np.asarray(self.input_min), np.asarray(self.input_max)
 
     @property
@@ -145,20 +158,22 @@ class Controller:
 
     @property
     def action_dim(self) -> int:
+        """Length of the action vector (gain entries included for variable impedance)."""
         return len(self.control_limits[0])
 
     # -- helpers -------------------------------------------------------------------------------
     def scale_action(self, action: jnp.ndarray) -> jnp.ndarray:
-        """Clips ``action`` to the input range and maps it onto the output range."""
+        """Clips ``action`` (the pose / joint part, shaped like ``input_min``) to the input range and maps it
+        onto the output range (units: see the class docstring)."""
         return scale_action(action, self.input_min, self.input_max, self.output_min, self.output_max)
 
     def clip_torques(self, tau: jnp.ndarray) -> jnp.ndarray:
-        """Clips torques to :attr:`actuator_limits`."""
+        """Clips torques ``tau`` (n,) N·m to :attr:`actuator_limits`."""
         lo, hi = self.actuator_limits
         return jnp.clip(tau, lo, hi)
 
     def torque_compensation(self, m, d) -> jnp.ndarray:
-        """``qfrc_bias`` of the arm dofs (gravity + Coriolis), read live (N·m)."""
+        """``qfrc_bias`` of the arm dofs (gravity + Coriolis), read live: (n,) N·m."""
         return d.qfrc_bias[np.asarray(self.arm.dof_idx)]
 
     def _compensation(self, a: arm_lib.ArmState) -> jnp.ndarray:
@@ -168,7 +183,7 @@ class Controller:
         return check_action(action, self.action_dim, self.name)
 
     def torque_to_ctrl(self, tau: jnp.ndarray) -> jnp.ndarray:
-        """What robosuite's ``Robot.control`` writes into ``data.ctrl`` for the arm actuators."""
+        """What robosuite's ``Robot.control`` writes into ``data.ctrl`` for the arm actuators: (n,), clipped."""
         return self.clip_torques(tau)
 
 

@@ -50,6 +50,8 @@ from mjx_ctrl import rotations
 
 @dataclasses.dataclass(frozen=True)
 class Quirks:
+    """Which robosuite 1.5.1 behaviours to reproduce; the fields are described in the module docstring."""
+
     reset_goal_world_in_base: bool = True
     goal_ori_float32: bool = True
     interpolator: str = "robosuite"
@@ -80,7 +82,7 @@ def _f32(x: jnp.ndarray) -> jnp.ndarray:
 
 
 def axisangle2quat(v: jnp.ndarray) -> jnp.ndarray:
-    """robosuite's ``axisangle2quat`` in its operation order; returns MuJoCo ``(w, x, y, z)``."""
+    """robosuite's ``axisangle2quat`` in its operation order: (3,) rad -> MuJoCo ``(w, x, y, z)`` (4,)."""
     angle = jnp.sqrt(jnp.sum(v * v))
     zero = angle == 0
     axis = v / jnp.where(zero, 1.0, angle)
@@ -89,7 +91,8 @@ def axisangle2quat(v: jnp.ndarray) -> jnp.ndarray:
 
 
 def quat2mat_f32(q_wxyz: jnp.ndarray) -> jnp.ndarray:
-    """robosuite's numba ``quat2mat`` (float32 arithmetic, float64 output), bit for bit on XLA:CPU."""
+    """robosuite's numba ``quat2mat`` (float32 arithmetic, float64 output), bit for bit on XLA:CPU:
+    ``(w, x, y, z)`` (4,) -> (3, 3)."""
     q = _f32(q_wxyz)
     sq = _f32(q * q)
     n = _f32(((sq[0] + sq[1]) + sq[2]) + sq[3])
@@ -112,7 +115,7 @@ def quat2mat_f32(q_wxyz: jnp.ndarray) -> jnp.ndarray:
 
 
 def delta_rotation(delta: jnp.ndarray, quirks: Quirks) -> jnp.ndarray:
-    """``quat2mat(axisangle2quat(delta))``, robosuite's rotation for an axis-angle delta (rad)."""
+    """``quat2mat(axisangle2quat(delta))``, robosuite's rotation (3, 3) for an axis-angle delta (3,) rad."""
     if quirks.goal_ori_float32:
         return quat2mat_f32(axisangle2quat(delta))
     return rotations.axis_angle_to_mat(delta)

@@ -25,6 +25,9 @@ MODES = ("robosuite", "corrected")
 
 
 class InterpState(NamedTuple):
+    """One ramp. ``start``, ``goal`` and ``last`` have the interpolated value's shape: (3,) position (m) or
+    orientation-error vector (rad), (4,) quaternion, (n,) joint goal."""
+
     start: jnp.ndarray
     goal: jnp.ndarray
     step: jnp.ndarray  # int32 scalar: substeps since set_goal (capped at total_steps - 1)
@@ -37,6 +40,7 @@ def total_steps(ramp_ratio: float, controller_freq: float, policy_freq: float) -
 
 
 def init(x: jnp.ndarray) -> InterpState:
+    """A ramp at rest at ``x``: start = goal = last = ``x``, step 0."""
     x = jnp.asarray(x)
     return InterpState(start=x, goal=x, step=jnp.zeros((), jnp.int32), last=x)
 

@@ -28,14 +28,15 @@ def _safe_norm(v: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
 
 
 def skew(v: jnp.ndarray) -> jnp.ndarray:
-    """The (3, 3) cross-product matrix: ``skew(a) @ b == cross(a, b)``."""
+    """The cross-product matrix, (..., 3) -> (..., 3, 3): ``skew(a) @ b == cross(a, b)``."""
     x, y, z = v[..., 0], v[..., 1], v[..., 2]
     o = jnp.zeros_like(x)
     return jnp.stack([jnp.stack([o, -z, y], -1), jnp.stack([z, o, -x], -1), jnp.stack([-y, x, o], -1)], -2)
 
 
 def quat_to_mat(q: jnp.ndarray) -> jnp.ndarray:
-    """Unit quaternion ``(w, x, y, z)`` -> rotation matrix. The input is normalised first."""
+    """Unit quaternion ``(w, x, y, z)`` (..., 4) -> rotation matrix (..., 3, 3). The input is normalised first
+    (the zero quaternion gives the identity)."""
     n = jnp.sum(q * q, axis=-1, keepdims=True)
     q = q * jnp.where(n > 0, 1.0 / jnp.sqrt(jnp.where(n > 0, n, 1.0)), 0.0)
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
@@ -52,7 +53,7 @@ def quat_to_mat(q: jnp.ndarray) -> jnp.ndarray:
 
 
 def mat_to_quat(r: jnp.ndarray) -> jnp.ndarray:
-    """Rotation matrix -> unit quaternion ``(w, x, y, z)`` with ``w >= 0`` (Shepperd's method)."""
+    """Rotation matrix (..., 3, 3) -> unit quaternion ``(w, x, y, z)`` (..., 4) with ``w >= 0`` (Shepperd's method)."""
     m00, m11, m22 = r[..., 0, 0], r[..., 1, 1], r[..., 2, 2]
     tr = m00 + m11 + m22
     # Four candidate (unnormalised) quaternions; pick the one with the largest pivot.
@@ -73,7 +74,7 @@ def mat_to_quat(r: jnp.ndarray) -> jnp.ndarray:
 
 
 def quat_mul(a: jnp.ndarray, b: jnp.ndarray) -> jnp.ndarray:
-    """Hamilton product ``a ⊗ b`` of ``(w, x, y, z)`` quaternions (rotation ``b`` first, then ``a``)."""
+    """Hamilton product ``a ⊗ b`` of ``(w, x, y, z)`` quaternions (..., 4) (rotation ``b`` first, then ``a``)."""
     aw, ax, ay, az = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
     bw, bx, by, bz = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
     return jnp.stack(
@@ -88,7 +89,7 @@ def quat_mul(a: jnp.ndarray, b: jnp.ndarray) -> jnp.ndarray:
 
 
 def axis_angle_to_quat(v: jnp.ndarray) -> jnp.ndarray:
-    """Axis-angle ``angle * axis`` (rad) -> quaternion ``(w, x, y, z)``; the zero vector gives identity."""
+    """Axis-angle ``angle * axis`` (..., 3) rad -> quaternion ``(w, x, y, z)`` (..., 4); zero gives identity."""
     angle, is_zero = _safe_norm(v)
     half = 0.5 * angle
     # sin(half)/angle, with its limit 1/2 at 0.
@@ -97,7 +98,8 @@ def axis_angle_to_quat(v: jnp.ndarray) -> jnp.ndarray:
 
 
 def quat_to_axis_angle(q: jnp.ndarray) -> jnp.ndarray:
-    """Quaternion ``(w, x, y, z)`` -> axis-angle with angle in [0, 2π) (robosuite's ``quat2axisangle``)."""
+    """Quaternion ``(w, x, y, z)`` (..., 4) -> axis-angle (..., 3), angle in [0, 2π) rad (robosuite's
+    ``quat2axisangle``; the quaternion is assumed unit)."""
     w = jnp.clip(q[..., 0], -1.0, 1.0)
     den = jnp.sqrt(jnp.maximum(1.0 - w * w, 0.0))
     is_zero = den == 0
@@ -106,19 +108,20 @@ def quat_to_axis_angle(q: jnp.ndarray) -> jnp.ndarray:
 
 
 def axis_angle_to_mat(v: jnp.ndarray) -> jnp.ndarray:
-    """Axis-angle (rad) -> rotation matrix (Rodrigues)."""
+    """Axis-angle (..., 3) rad -> rotation matrix (..., 3, 3)."""
     return quat_to_mat(axis_angle_to_quat(v))
 
 
 def mat_to_axis_angle(r: jnp.ndarray) -> jnp.ndarray:
-    """Rotation matrix -> axis-angle with angle in [0, π]."""
+    """Rotation matrix (..., 3, 3) -> axis-angle (..., 3) with angle in [0, π] rad."""
     return quat_to_axis_angle(mat_to_quat(r))
 
 
 def orientation_error(desired: jnp.ndarray, current: jnp.ndarray) -> jnp.ndarray:
     """robosuite's ``orientation_error``: ``0.5 * Σ_i current[:, i] × desired[:, i]``.
 
-    Equals ``sin(θ) k`` where ``desired @ current.T = Rot(k, θ)`` (world frame): it saturates at 90°.
+    ``desired``, ``current``: rotation matrices (..., 3, 3) in the same frame (world for OSC); returns (..., 3)
+    in that frame. Equals ``sin(θ) k`` where ``desired @ current.T = Rot(k, θ)``: its norm peaks at 90°.
     """
     return 0.5 * (
         jnp.cross(current[..., :, 0], desired[..., :, 0])
@@ -128,7 +131,8 @@ def orientation_error(desired: jnp.ndarray, current: jnp.ndarray) -> jnp.ndarray
 
 
 def quat_slerp(q0: jnp.ndarray, q1: jnp.ndarray, fraction: jnp.ndarray) -> jnp.ndarray:
-    """Shortest-path spherical interpolation between unit quaternions (any convention)."""
+    """Shortest-path spherical interpolation between unit quaternions (..., 4) (any convention);
+    ``fraction`` in [0, 1], a scalar or (...,). Returns a unit quaternion (..., 4)."""
     q0 = q0 / jnp.linalg.norm(q0, axis=-1, keepdims=True)
     q1 = q1 / jnp.linalg.norm(q1, axis=-1, keepdims=True)
     d = jnp.sum(q0 * q1, axis=-1, keepdims=True)
@@ -145,12 +149,13 @@ def quat_slerp(q0: jnp.ndarray, q1: jnp.ndarray, fraction: jnp.ndarray) -> jnp.n
 
 
 def euler_to_mat(e: jnp.ndarray) -> jnp.ndarray:
-    """robosuite's ``euler2mat``: intrinsic X-Y-Z, ``Rx(e0) @ Ry(e1) @ Rz(e2)``."""
+    """robosuite's ``euler2mat``: angles (..., 3) rad -> (..., 3, 3), intrinsic X-Y-Z, ``Rx(e0) @ Ry(e1) @ Rz(e2)``."""
     return _rx(e[..., 0]) @ _ry(e[..., 1]) @ _rz(e[..., 2])
 
 
 def mat_to_euler(r: jnp.ndarray) -> jnp.ndarray:
-    """robosuite's ``mat2euler(R, "sxyz")``: extrinsic x-y-z angles ``(a, b, c)`` with ``R = Rz(c) Ry(b) Rx(a)``."""
+    """robosuite's ``mat2euler(R, "sxyz")``: (..., 3, 3) -> extrinsic x-y-z angles ``(a, b, c)`` (..., 3) rad
+    with ``R = Rz(c) Ry(b) Rx(a)``."""
     cy = jnp.sqrt(r[..., 0, 0] ** 2 + r[..., 1, 0] ** 2)
     eps = 4 * jnp.finfo(jnp.float64).eps
     regular = cy > eps

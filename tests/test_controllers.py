@@ -245,10 +245,10 @@ def test_policy_step_equals_the_step_by_step_loop(panda):
 
     @jax.jit
     def run(d):
-        d, st = sim.init(m, d, stack)
-        for a in acts:  # two policy steps, unrolled: one compile
-            d, st = sim.policy_step(m, d, stack, st, a, substeps=10)
-        return d, st
+        def body(carry, a):  # policy steps in lax.scan: the step is compiled once
+            return sim.policy_step(m, carry[0], stack, carry[1], a, substeps=10), None
+
+        return jax.lax.scan(body, sim.init(m, d, stack), acts)[0]
 
     d_scan, s_scan = run(d)
     assert float(jnp.abs(d_ref.qpos - d.qpos).max()) > 1e-3  # the arm moved

@@ -17,7 +17,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 NB_DIR = os.path.join(ROOT, "notebooks")
 NOTEBOOKS = sorted(glob.glob(os.path.join(NB_DIR, "*.ipynb")))
 KERNEL = "mjx_ctrl_test"
-# Seconds for a whole notebook (small run); the slowest takes about 2 minutes on a loaded 2-core CPU.
+# Seconds for a whole notebook (small run); the slowest takes about 2 minutes on a loaded 2-core CPU
+# (03_variable_impedance_rl, a tiny PPO run: about 1 minute on a quiet one).
 BUDGET_S = float(os.environ.get("MJX_CTRL_NB_TIMEOUT", 600))
 
 
@@ -48,8 +49,13 @@ def monkeypatch_module():
     mp.undo()
 
 
+EXPECTED = ("01_quickstart.ipynb", "02_robosuite_migration.ipynb", "03_variable_impedance_rl.ipynb",
+            "04_benchmarks.ipynb")
+
+
 def test_there_are_notebooks():
-    assert len(NOTEBOOKS) >= 3, NOTEBOOKS
+    missing = sorted(set(EXPECTED) - set(_ids(NOTEBOOKS)))
+    assert not missing, f"notebooks missing from notebooks/: {missing}"
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=_ids(NOTEBOOKS))

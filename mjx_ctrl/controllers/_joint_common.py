@@ -10,6 +10,8 @@ from mjx_ctrl import base, compat, interpolators
 
 
 def io_ranges(kw: dict, n: int, out_default: float):
+    """Pops and validates ``input_min/max`` (default ±1) and ``output_min/max`` (default ±``out_default``),
+    each a scalar or n values, into the ``Controller`` fields."""
     in_max = base.nums2array(kw.pop("input_max", 1), n, "input_max")
     in_min = base.nums2array(kw.pop("input_min", -1), n, "input_min")
     base.check_range(in_min, in_max, "input_min/input_max")
@@ -26,6 +28,7 @@ def io_ranges(kw: dict, n: int, out_default: float):
 
 
 def interpolation(kw: dict) -> dict:
+    """Pops and validates ``interpolation``, ``ramp_ratio``, ``policy_freq`` (Hz) and ``quirks``."""
     interp: Optional[str] = kw.pop("interpolation", None)
     base.check_choice(interp, (None, "linear"), "interpolation")
     ramp_ratio = float(kw.pop("ramp_ratio", 0.2))
@@ -43,6 +46,7 @@ def interpolation(kw: dict) -> dict:
 
 
 def total_steps(ctrl) -> float:
+    """The controller's interpolation ramp length in substeps."""
     return interpolators.total_steps(ctrl.ramp_ratio, 1.0 / ctrl.arm.timestep, ctrl.policy_freq)
 
 
@@ -54,12 +58,14 @@ def interp_next(ctrl, s_interp, goal):
 
 
 def interp_set(ctrl, s_interp, goal):
+    """Starts a ramp towards ``goal`` (no-op without interpolation)."""
     if ctrl.interpolation is None:
         return s_interp
     return interpolators.set_goal(s_interp, goal, ctrl.quirks.interpolator)
 
 
 def interp_reset(ctrl, s_interp, goal):
+    """The interpolator's reset to ``goal`` (no-op without interpolation)."""
     if ctrl.interpolation is None:
         return s_interp
     return interpolators.reset(s_interp, goal, ctrl.quirks.interpolator)

@@ -19,6 +19,8 @@ from mjx_ctrl import base
 
 
 class GripperState(NamedTuple):
+    """GRIP's state: the accumulated finger command."""
+
     current: jnp.ndarray  # (n_act,) accumulated command in [-1, 1]
 
 
@@ -33,16 +35,21 @@ class Gripper(base.Controller):
 
     @property
     def control_limits(self):
+        """``([-1], [1])``: one action number."""
         return np.array([-1.0]), np.array([1.0])
 
     def init(self, m=None, d=None, dtype=jnp.float32) -> GripperState:
+        """Command 0 (fingers at mid-range); the dtype follows ``d.qpos`` if given, else ``dtype``."""
         dt = d.qpos.dtype if d is not None else dtype
         return GripperState(current=jnp.zeros(self.arm.n, dt))
 
     def reset_goal(self, s: GripperState, m=None, d=None) -> GripperState:
+        """Command back to 0."""
         return GripperState(current=jnp.zeros_like(s.current))
 
     def set_goal(self, s: GripperState, m, d, action) -> GripperState:
+        """Moves the command by ``speed`` per finger in the direction ``sign(action[0])``; ``action`` (1,).
+        A non-finite action is ignored."""
         action = self._check(action)
         ok = base.all_finite(action)
         step = jnp.asarray(self.directions, s.current.dtype) * self.speed * jnp.sign(action[0])
@@ -57,10 +64,12 @@ class Gripper(base.Controller):
         return jnp.clip(ctrl, lo, hi), s
 
     def torque_to_ctrl(self, tau):
+        """Identity: :meth:`torque` already returns actuator controls inside ctrlrange."""
         return tau
 
 
 def make(arm: arm_lib.Arm, **kw):
+    """GRIP for the 2 Panda finger actuators (keyword ``speed``); returns ``(controller, unused kwargs)``."""
     if arm.n != 2:
         raise ValueError(f"joints: the Panda gripper (GRIP) has 2 finger actuators, got {arm.n}")
     lo, hi = np.asarray(arm.ctrl_min), np.asarray(arm.ctrl_max)

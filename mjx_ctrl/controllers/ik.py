@@ -31,19 +31,27 @@ from mjx_ctrl.controllers import opspace
 
 
 class IKState(NamedTuple):
+    """IK_POSE's state: the pose target, the joint goal it produced, gains and the base pose."""
+
     target_pos: jnp.ndarray  # (3,) controller frame (m)
     target_ori: jnp.ndarray  # (3, 3) controller frame
     goal_qpos: jnp.ndarray  # (n,) rad
-    q0: jnp.ndarray  # (n,) nullspace posture
-    kp: jnp.ndarray
-    kd: jnp.ndarray
-    origin_pos: jnp.ndarray
-    origin_ori: jnp.ndarray
+    q0: jnp.ndarray  # (n,) nullspace posture (rad)
+    kp: jnp.ndarray  # (n,) 1/s² (multiplied by M)
+    kd: jnp.ndarray  # (n,) 1/s
+    origin_pos: jnp.ndarray  # (3,) base frame origin in world (m)
+    origin_ori: jnp.ndarray  # (3, 3) base frame rotation (base -> world)
     goal_update_mode: jnp.ndarray  # int32: 0 achieved, 1 desired
 
 
 @dataclasses.dataclass(frozen=True)
 class IK(base.Controller):
+    """Differential-IK pose controller (see the module docstring). Build with :func:`mjx_ctrl.make` (``"IK_POSE"``).
+
+    ``ik_pos_limit`` (m) / ``ik_ori_limit`` (rad) bound each delta, ``damping`` is the DLS λ,
+    ``integration_dt`` s, ``max_dq`` rad/s, ``nullspace_gains`` (n,) 1/s.
+    """
+
     kp: tuple[float, ...] = ()
     kd: tuple[float, ...] = ()
     ik_pos_limit: float = 0.02
@@ -60,6 +68,7 @@ class IK(base.Controller):
 
     @property
     def control_limits(self):
+        """``(low, high)``, each (6,): ±``ik_pos_limit`` (m) for the position delta, ±``ik_ori_limit`` (rad)."""
         lo = np.array([-self.ik_pos_limit] * 3 + [-self.ik_ori_limit] * 3)
         return lo, -lo
 
@@ -74,6 +83,7 @@ class IK(base.Controller):
         return a.pos, a.rot
 
     def init(self, m, d, goal_update_mode: str = "achieved") -> IKState:
+        """State at the current configuration: target = current EE pose, joint goal and ``q0`` = current q."""
         a = arm_lib.read(self.arm, m, d)
         dt = a.q.dtype
         n = self.arm.n
@@ -92,6 +102,7 @@ class IK(base.Controller):
         return self.reset_goal(s, m, d, goal_update_mode)
 
     def reset_goal(self, s: IKState, m, d, goal_update_mode: str = "achieved") -> IKState:
+        """Target := current EE pose (controller frame), joint goal := current q."""
         s = self._origin(s, d)
         a = arm_lib.read(self.arm, m, d)
         p, r = self._current(s, a)
@@ -101,9 +112,12 @@ class IK(base.Controller):
         )
 
     def update_initial_joints(self, s: IKState, m, d, q0) -> IKState:
+        """New nullspace posture ``q0`` (n,) rad; also resets the goal."""
         return self.reset_goal(s._replace(q0=jnp.asarray(q0, s.q0.dtype)), m, d)
 
     def set_goal(self, s: IKState, m, d, action) -> IKState:
+        """``action`` (6,) ``[dpos (m), drot (rad, axis-angle)]`` in the controller frame -> new joint goal
+        (see the module docstring). A non-finite action, or a non-finite IK solution, is ignored."""
         action = self._check(action)
         ok = base.all_finite(action)
         action = jnp.where(jnp.isfinite(action), action, 0.0).astype(s.kp.dtype)
@@ -137,6 +151,7 @@ class IK(base.Controller):
         return base.select(ok & base.all_finite(goal), s, s0)
 
     def torque(self, s: IKState, m, d):
+        """Joint torques (n,) N·m towards ``goal_qpos`` (plus ``qfrc_bias``), before the ctrlrange clip."""
         a = arm_lib.read(self.arm, m, d)
         tau = a.M @ (s.kp * (s.goal_qpos - a.q) + s.kd * (-a.qd)) + self._compensation(a)
         return base.finite_torque(tau, self._compensation(a)), s
@@ -148,6 +163,7 @@ def _clip_norm(v, limit):
 
 
 def make(arm: arm_lib.Arm, **kw):
+    """IK_POSE from robosuite's keyword arguments; returns ``(controller, unused kwargs)``."""
     if arm.site_id < 0:
         raise ValueError("site: IK_POSE needs an end-effector site")
     n = arm.n

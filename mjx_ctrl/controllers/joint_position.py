@@ -22,6 +22,8 @@ from mjx_ctrl.controllers import _joint_common as jc
 
 
 class JointPositionState(NamedTuple):
+    """JOINT_POSITION's state: goal, gains in force and the goal interpolator."""
+
     goal_qpos: jnp.ndarray  # (n,) rad
     kp: jnp.ndarray  # (n,) 1/s²
     kd: jnp.ndarray  # (n,) 1/s
@@ -30,6 +32,12 @@ class JointPositionState(NamedTuple):
 
 @dataclasses.dataclass(frozen=True)
 class JointPosition(base.Controller):
+    """Joint position controller. Build with :func:`mjx_ctrl.make` (``"JOINT_POSITION"``).
+
+    Gains: ``kp`` (n,) 1/s², ``kd`` (n,) 1/s (both multiplied by ``M``); ``kp_min/max``,
+    ``damping_ratio_min/max`` (n,) bound the gain entries of variable-impedance actions.
+    """
+
     kp: tuple[float, ...] = ()
     kd: tuple[float, ...] = ()
     impedance_mode: str = "fixed"
@@ -48,6 +56,8 @@ class JointPosition(base.Controller):
 
     @property
     def control_limits(self):
+        """``(low, high)``, each (action_dim,): the gain limits (``[damping_ratio(n), kp(n)]`` for variable,
+        ``kp(n)`` for variable_kp), then the ``dq(n)`` input range."""
         lo, hi = np.asarray(self.input_min), np.asarray(self.input_max)
         if self.impedance_mode == "variable":
             return (
@@ -72,10 +82,12 @@ class JointPosition(base.Controller):
         return self.reset_goal(s, m, d)
 
     def reset_goal(self, s: JointPositionState, m, d) -> JointPositionState:
+        """Goal := the current joint positions (rad)."""
         q = arm_lib.read(self.arm, m, d).q
         return s._replace(goal_qpos=q, interp=jc.interp_reset(self, s.interp, q))
 
     def set_goal(self, s: JointPositionState, m, d, action) -> JointPositionState:
+        """Applies one action (action_dim,) (layouts in the module docstring). A non-finite action is ignored."""
         action = self._check(action)
         ok = base.all_finite(action)
         action = jnp.where(jnp.isfinite(action), action, 0.0).astype(s.kp.dtype)
@@ -103,6 +115,7 @@ class JointPosition(base.Controller):
         return base.select(ok, s, s0)
 
     def torque(self, s: JointPositionState, m, d):
+        """Joint torques (n,) N·m, before the ctrlrange clip, and the advanced state."""
         a = arm_lib.read(self.arm, m, d)
         q_d, interp = jc.interp_next(self, s.interp, s.goal_qpos)
         tau = a.M @ (s.kp * (q_d - a.q) + s.kd * (-a.qd)) + self._compensation(a)
@@ -110,6 +123,7 @@ class JointPosition(base.Controller):
 
 
 def make(arm: arm_lib.Arm, **kw):
+    """JOINT_POSITION from robosuite's keyword arguments; returns ``(controller, unused kwargs)``."""
     n = arm.n
     rng = jc.io_ranges(kw, n, 0.05)
     impedance_mode = kw.pop("impedance_mode", "fixed")

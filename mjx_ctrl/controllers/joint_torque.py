@@ -18,12 +18,19 @@ from mjx_ctrl.controllers import _joint_common as jc
 
 
 class JointTorqueState(NamedTuple):
+    """JOINT_TORQUE's state: the goal torque and its interpolator."""
+
     goal_torque: jnp.ndarray  # (n,) N·m, before compensation
     interp: interpolators.InterpState
 
 
 @dataclasses.dataclass(frozen=True)
 class JointTorque(base.Controller):
+    """Joint torque controller. Build with :func:`mjx_ctrl.make` (``"JOINT_TORQUE"``).
+
+    ``torque_limits``: ``(min (n,), max (n,))`` N·m applied to the scaled action (default: the ctrlrange).
+    """
+
     torque_limits: tuple[tuple[float, ...], tuple[float, ...]] = ((), ())
     interpolation: Optional[str] = None
     ramp_ratio: float = 0.2
@@ -33,14 +40,18 @@ class JointTorque(base.Controller):
     name = "JOINT_TORQUE"
 
     def init(self, m, d) -> JointTorqueState:
+        """State with goal torque 0."""
         z = jnp.zeros(self.arm.n, d.qvel.dtype)
         return self.reset_goal(JointTorqueState(goal_torque=z, interp=interpolators.init(z)))
 
     def reset_goal(self, s: JointTorqueState, m=None, d=None) -> JointTorqueState:
+        """Goal torque 0."""
         z = jnp.zeros_like(s.goal_torque)
         return s._replace(goal_torque=z, interp=jc.interp_reset(self, s.interp, z))
 
     def set_goal(self, s: JointTorqueState, m, d, action) -> JointTorqueState:
+        """``action`` (n,) -> goal torque: scaled onto ``output_min/max``, clipped to ``torque_limits`` (N·m).
+        A non-finite action is ignored."""
         action = self._check(action)
         ok = base.all_finite(action)
         action = jnp.where(jnp.isfinite(action), action, 0.0).astype(s.goal_torque.dtype)
@@ -50,12 +61,15 @@ class JointTorque(base.Controller):
         return base.select(ok, s1, s)
 
     def torque(self, s: JointTorqueState, m, d):
+        """Joint torques (n,) N·m: the (interpolated) goal plus ``qfrc_bias``, before the ctrlrange clip;
+        and the advanced state."""
         bias = self._compensation(arm_lib.read(self.arm, m, d))
         t, interp = jc.interp_next(self, s.interp, s.goal_torque)
         return base.finite_torque(t + bias, bias), s._replace(interp=interp)
 
 
 def make(arm: arm_lib.Arm, **kw):
+    """JOINT_TORQUE from robosuite's keyword arguments; returns ``(controller, unused kwargs)``."""
     n = arm.n
     rng = jc.io_ranges(kw, n, 0.05)
     tl = kw.pop("torque_limits", None)

@@ -29,11 +29,13 @@ BUFFER_LEN = 5
 
 
 class JointVelocityState(NamedTuple):
+    """JOINT_VELOCITY's state: goal, PID gains and buffers, and the goal interpolator."""
+
     goal_vel: jnp.ndarray  # (n,) rad/s
-    kp: jnp.ndarray  # (n,)
-    ki: jnp.ndarray
-    kd: jnp.ndarray
-    last_err: jnp.ndarray  # (n,)
+    kp: jnp.ndarray  # (n,) N·m·s/rad
+    ki: jnp.ndarray  # (n,) N·m·s/rad, on the error summed over substeps (no dt)
+    kd: jnp.ndarray  # (n,) N·m·s/rad, on the mean per-substep change of the error (no dt)
+    last_err: jnp.ndarray  # (n,) rad/s
     derr_buf: jnp.ndarray  # (5, n) ring buffer of velocity-error differences
     buf_ptr: jnp.ndarray  # int32: row written last
     buf_size: jnp.ndarray  # int32: rows filled (<= 5)
@@ -44,6 +46,12 @@ class JointVelocityState(NamedTuple):
 
 @dataclasses.dataclass(frozen=True)
 class JointVelocity(base.Controller):
+    """Joint velocity PID controller. Build with :func:`mjx_ctrl.make` (``"JOINT_VELOCITY"``).
+
+    ``kp`` (n,) N·m·s/rad, already scaled by the ctrlrange for a scalar config value; ``velocity_limits``:
+    ``(min (n,), max (n,))`` rad/s or None.
+    """
+
     kp: tuple[float, ...] = ()
     velocity_limits: Optional[tuple[tuple[float, ...], tuple[float, ...]]] = None
     interpolation: Optional[str] = None
@@ -80,6 +88,8 @@ class JointVelocity(base.Controller):
         return s._replace(goal_vel=z, interp=jc.interp_reset(self, s.interp, z))
 
     def set_goal(self, s: JointVelocityState, m, d, action) -> JointVelocityState:
+        """``action`` (n,) -> goal velocity: scaled onto ``output_min/max`` (rad/s), clipped to
+        ``velocity_limits``. A non-finite action is ignored."""
         action = self._check(action)
         ok = base.all_finite(action)
         action = jnp.where(jnp.isfinite(action), action, 0.0).astype(s.kp.dtype)
@@ -90,6 +100,7 @@ class JointVelocity(base.Controller):
         return base.select(ok, s1, s)
 
     def torque(self, s: JointVelocityState, m, d):
+        """PID torques (n,) N·m, already clipped to the actuator limits, and the updated PID state."""
         a = arm_lib.read(self.arm, m, d)
         v_d, interp = jc.interp_next(self, s.interp, s.goal_vel)
         err = v_d - a.qd
@@ -111,6 +122,7 @@ class JointVelocity(base.Controller):
 
 
 def make(arm: arm_lib.Arm, **kw):
+    """JOINT_VELOCITY from robosuite's keyword arguments; returns ``(controller, unused kwargs)``."""
     n = arm.n
     rng = jc.io_ranges(kw, n, 1.0)
     kp_raw = kw.pop("kp", 0.25)

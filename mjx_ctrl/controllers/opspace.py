@@ -128,7 +128,7 @@ def _pinv_fn(rtol: float, dtype_name: str):
 
 
 def psd_pinv(a: jnp.ndarray, rtol: float, method: str = "auto") -> jnp.ndarray:
-    """Pseudo-inverse of a symmetric PSD matrix (= ``np.linalg.pinv(a, rtol)``); see the module doc."""
+    """Pseudo-inverse of a symmetric PSD matrix ``a`` (n, n) (= ``np.linalg.pinv(a, rtol)``); see the module doc."""
     if method == "eigh":
         return eigh_pinv(a, rtol)
     if method != "auto":
@@ -137,6 +137,8 @@ def psd_pinv(a: jnp.ndarray, rtol: float, method: str = "auto") -> jnp.ndarray:
 
 
 class OpSpace(NamedTuple):
+    """Operational-space matrices of one arm (world-frame task space: 3 position rows, then 3 rotation)."""
+
     lambda_full: jnp.ndarray  # (6, 6)
     lambda_pos: jnp.ndarray  # (3, 3)
     lambda_ori: jnp.ndarray  # (3, 3)
@@ -145,7 +147,7 @@ class OpSpace(NamedTuple):
 
 
 def opspace(M: jnp.ndarray, J: jnp.ndarray, rtol: float, method: str = "auto") -> OpSpace:
-    """Λ_full = pinv(J M⁻¹ Jᵀ), Λ_pos / Λ_ori = pinv of its diagonal 3x3 blocks."""
+    """Λ_full = pinv(J M⁻¹ Jᵀ), Λ_pos / Λ_ori = pinv of its diagonal 3x3 blocks; ``M`` (n, n), ``J`` (6, n)."""
     minv_jt = spd_solve(M, J.T)
     a = J @ minv_jt
     return OpSpace(
@@ -158,7 +160,10 @@ def opspace(M: jnp.ndarray, J: jnp.ndarray, rtol: float, method: str = "auto") -
 
 
 def nullspace_torque(os: OpSpace, M, q0, q, qd, kp: float = 10.0) -> jnp.ndarray:
-    """``Nᵀ M (kp (q0 - q) - 2√kp q̇)`` with ``N = I - M⁻¹ Jᵀ Λ_full J`` (robosuite's nullspace_torques)."""
+    """``Nᵀ M (kp (q0 - q) - 2√kp q̇)`` with ``N = I - M⁻¹ Jᵀ Λ_full J`` (robosuite's nullspace_torques).
+
+    ``M`` (n, n); ``q0``, ``q`` (n,) rad; ``qd`` (n,) rad/s; ``kp`` 1/s². Returns (n,) N·m.
+    """
     a = M @ (kp * (q0 - q) - 2.0 * jnp.sqrt(kp) * qd)
     # Nᵀ a = a - Jᵀ Λ_fullᵀ (M⁻¹Jᵀ)ᵀ a, without forming N.
     return a - os.J.T @ (os.lambda_full.T @ (os.minv_jt.T @ a))

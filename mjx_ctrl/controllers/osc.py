@@ -28,6 +28,8 @@ from mjx_ctrl.controllers import opspace
 
 
 class OSCState(NamedTuple):
+    """OSC's state: goal pose, gains in force, nullspace posture, base pose and interpolators."""
+
     goal_pos: jnp.ndarray  # (3,) goal position, controller frame (m)
     goal_ori: jnp.ndarray  # (3, 3) goal orientation, controller frame
     kp: jnp.ndarray  # (6,) stiffness [N/m]*3 + [N·m/rad]*3 (before Λ scaling: really 1/s²)
@@ -68,6 +70,7 @@ class OSC(base.Controller):
 
     @property
     def name(self) -> str:
+        """``"OSC_POSE"`` or ``"OSC_POSITION"``."""
         return "OSC_POSE" if self.control_ori else "OSC_POSITION"
 
     @property
@@ -76,6 +79,8 @@ class OSC(base.Controller):
 
     @property
     def control_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(low, high)``, each (action_dim,): the gain limits first (``[damping_ratio(6), kp(6)]`` for
+        variable, ``kp(6)`` for variable_kp: raw values, not normalised), then the pose input range (6 or 3)."""
         lo, hi = np.asarray(self.input_min), np.asarray(self.input_max)
         if self.impedance_mode == "variable":
             return (
@@ -88,6 +93,7 @@ class OSC(base.Controller):
 
     @property
     def total_steps(self) -> float:
+        """Interpolation ramp length in substeps (robosuite's ``ceil(ramp_ratio * controller_freq / policy_freq)``)."""
         return interpolators.total_steps(self.ramp_ratio, 1.0 / self.arm.timestep, self.policy_freq)
 
     # -- frames -----------------------------------------------------------------------------------
@@ -102,7 +108,7 @@ class OSC(base.Controller):
         return self.input_ref_frame == "base"
 
     def world_to_origin_frame(self, s: OSCState, vec: jnp.ndarray) -> jnp.ndarray:
-        """World point -> base frame: ``R_oᵀ v - R_oᵀ p_o`` (m)."""
+        """World point (3,) -> base frame: ``R_oᵀ v - R_oᵀ p_o`` (m)."""
         rt = s.origin_ori.T
         return rt @ vec + (-rt @ s.origin_pos)
 
@@ -127,14 +133,15 @@ class OSC(base.Controller):
 
     # -- goals ------------------------------------------------------------------------------------
     def compute_goal_pos(self, s: OSCState, a: arm_lib.ArmState, delta: jnp.ndarray, mode=None) -> jnp.ndarray:
-        """New goal position (controller frame) from a scaled delta (m)."""
+        """New goal position (3,) (controller frame, m) from a scaled delta (3,) m, clipped to ``position_limits``."""
         mode = s.goal_update_mode if mode is None else mode
         cur, _ = self._current(s, a)
         goal = jnp.where(mode == 1, s.goal_pos + delta, cur + delta)
         return self._limit_pos(goal)
 
     def compute_goal_ori(self, s: OSCState, a: arm_lib.ArmState, delta: jnp.ndarray, mode=None) -> jnp.ndarray:
-        """New goal orientation (controller frame): ``Rot(delta) @ R_prev`` (delta about controller axes)."""
+        """New goal orientation (3, 3) (controller frame): ``Rot(delta) @ R_prev``, ``delta`` (3,) axis-angle rad
+        about the controller axes."""
         if mode is None or self.quirks.delta_to_abs_ignores_mode:
             mode = s.goal_update_mode
         _, cur = self._current(s, a)
@@ -191,10 +198,12 @@ class OSC(base.Controller):
         return s
 
     def set_goal_update_mode(self, s: OSCState, goal_update_mode: str) -> OSCState:
+        """``"achieved"``: deltas apply to the current pose; ``"desired"``: to the previous goal."""
         return s._replace(goal_update_mode=jnp.asarray(base.goal_mode_id(goal_update_mode), jnp.int32))
 
     def update_origin(self, s: OSCState, origin_pos, origin_ori) -> OSCState:
-        """Sets the base frame pose (world). Arms built with a ``base_site`` refresh it on every call."""
+        """Sets the base frame pose in the world: ``origin_pos`` (3,) m, ``origin_ori`` (3, 3) base -> world.
+        Arms built with a ``base_site`` refresh it on every call."""
         return s._replace(origin_pos=jnp.asarray(origin_pos), origin_ori=jnp.asarray(origin_ori).reshape(3, 3))
 
     def update_initial_joints(self, s: OSCState, m, d, q0) -> OSCState:
@@ -232,7 +241,8 @@ class OSC(base.Controller):
         return self.reset_goal(s, m, d, goal_update_mode)
 
     def set_goal(self, s: OSCState, m, d, action) -> OSCState:
-        """Applies one policy action. A non-finite action is ignored (the previous goal and gains stay)."""
+        """Applies one policy action (action_dim,). A non-finite action is ignored (the previous goal and gains
+        stay)."""
         action = self._check(action)
         ok = base.all_finite(action)
         action = jnp.where(jnp.isfinite(action), action, 0.0).astype(s.goal_pos.dtype)
@@ -306,7 +316,8 @@ class OSC(base.Controller):
 
     # -- teleoperation / datasets ----------------------------------------------------------------
     def delta_to_abs_action(self, s: OSCState, m, d, delta, goal_update_mode: str) -> jnp.ndarray:
-        """robosuite's ``delta_to_abs_action``: an (unscaled) delta -> ``[pos(3), axis-angle(3)]``."""
+        """robosuite's ``delta_to_abs_action``: a delta (6,) in m and rad (used as is, no ``scale_action``) ->
+        the absolute action ``[pos(3) m, axis-angle(3) rad]`` in the controller frame."""
         s = self._refresh_origin(s, d)
         a = arm_lib.read(self.arm, m, d)
         mode = jnp.asarray(base.goal_mode_id(goal_update_mode), jnp.int32)
@@ -316,7 +327,8 @@ class OSC(base.Controller):
 
 
 def make(arm: arm_lib.Arm, control_ori: bool = True, **kw) -> OSC:
-    """Builds an OSC from robosuite's keyword arguments (validated; see :func:`mjx_ctrl.make`)."""
+    """Builds an OSC from robosuite's keyword arguments (validated; see :func:`mjx_ctrl.make`); returns
+    ``(controller, unused kwargs)``."""
     pose_dim = 6 if control_ori else 3
     impedance_mode = kw.pop("impedance_mode", "fixed")
     base.check_choice(impedance_mode, base.IMPEDANCE_MODES, "impedance_mode")

@@ -217,10 +217,13 @@ class ControlledEnv(brax_base.Env):
     # -- Brax Env interface -------------------------------------------------------------------
     @property
     def action_size(self) -> int:
+        """Policy action length: the stack's ``action_dim`` (each entry in [-1, 1])."""
         return self.stack.action_dim
 
     @property
     def observation_size(self):
+        """Observation length (traced once with ``jax.eval_shape`` of ``reset``), or a pytree of shapes for
+        dict observations."""
         shape = jax.eval_shape(self.reset, jax.random.PRNGKey(0)).obs
         if isinstance(shape, jax.ShapeDtypeStruct):
             return shape.shape[-1]
@@ -228,6 +231,7 @@ class ControlledEnv(brax_base.Env):
 
     @property
     def backend(self) -> str:
+        """``"mjx"``."""
         return "mjx"
 
     @property
@@ -237,9 +241,13 @@ class ControlledEnv(brax_base.Env):
 
     @property
     def arm_controller(self):
+        """The stack's first controller (the arm's)."""
         return self.stack.controllers[0]
 
     def reset(self, rng: jax.Array) -> brax_base.State:
+        """A new episode from ``rng`` (a PRNG key): :meth:`sample_init`, :meth:`init_data`, the prepared
+        ``mjx.Data`` and fresh controller states (stiffness scaled by ``sys.ctrl_kp_scale``); reward, done and
+        metrics 0."""
         m = self.sys
         qpos, qvel, task = self.sample_init(rng)
         d = mjx.make_data(m)
@@ -261,6 +269,9 @@ class ControlledEnv(brax_base.Env):
         return brax_base.State(pipeline_state=ps, obs=obs, reward=zero, done=zero, metrics=metrics, info={})
 
     def step(self, state: brax_base.State, action: jax.Array) -> brax_base.State:
+        """One policy step: ``action`` (action_size,) in [-1, 1] -> controller action, ``substeps`` controlled
+        physics substeps, then :meth:`observe` and :meth:`evaluate`. A non-finite state ends the episode
+        (done 1, observation and reward 0)."""
         m = self.sys
         ps = state.pipeline_state
         ctrl_action = policy_to_controller_action(self.stack, action)
@@ -300,6 +311,7 @@ class ControlledEnv(brax_base.Env):
         return new
 
     def observe(self, ps: PipelineState) -> jnp.ndarray:
+        """The observation of ``ps`` (a float vector, or a dict of them)."""
         raise NotImplementedError
 
     def evaluate(self, prev: PipelineState, new: PipelineState, action: jnp.ndarray):
@@ -308,4 +320,5 @@ class ControlledEnv(brax_base.Env):
 
     # -- helpers --------------------------------------------------------------------------------
     def site_pose(self, d: mjx.Data, site_id: int) -> Tuple[jnp.ndarray, jnp.ndarray]:
+        """World pose of a site: ``(pos (3,) m, rot (3, 3) site -> world)``."""
         return d.site_xpos[site_id], d.site_xmat[site_id].reshape(3, 3)

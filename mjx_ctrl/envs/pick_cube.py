@@ -3,7 +3,8 @@
 Scene: :func:`mjx_ctrl.models.panda_cube` (robosuite Lift's layout: table top at ``TABLE_HEIGHT`` = 0.8 m,
 Panda base at (-0.56, 0, 0.912), cube of half size ``CUBE_HALF_SIZE``). Controllers: the arm controller
 (default ``OSC_POSE``, robosuite's Lift default) then ``GRIP``: action ``[arm action, gripper]`` in [-1, 1]
-(gripper > 0 closes, < 0 opens, 0.2 of the stroke per step).
+(gripper > 0 closes, < 0 opens: each step moves each finger's command by 0.2 within [-1, 1], a tenth of
+the stroke).
 
 Episode: arm at robosuite's ``init_qpos`` plus uniform joint noise (``init_noise`` rad), fingers at their
 initial opening, cube at rest on the table at a uniform ``(x, y)`` in ``±cube_xy_range`` (robosuite: 0.03 m)
@@ -22,7 +23,8 @@ Reward: robosuite ``Lift.reward`` with ``reward_shaping=True``, staged::
                                                                   -> rewards in [0, 1]; None: unnormalised)
 
 Observation: arm joint pos/vel (7 + 7), finger pos/vel (2 + 2), the gripper command (1), EE position (3),
-EE rotation (first two columns, 6), cube position (3), cube quaternion (4), cube - EE (3).
+EE rotation (its first two columns, the (3, 2) block flattened row by row: 6), cube position (3), cube
+quaternion (4, w x y z), cube - EE (3): 38 numbers; positions in m, world frame.
 
 Metrics: ``success`` (lifted this step), ``grasp``, ``reach_dist`` (m), ``cube_height`` (m above the table).
 """
@@ -102,6 +104,7 @@ class PickCube(base.ControlledEnv):
 
     # -- episode --------------------------------------------------------------------------------
     def sample_init(self, rng):
+        """Home keyframe plus arm joint noise; cube at a random (x, y) offset (m) and yaw on the table."""
         k_q, k_xy, k_yaw = jax.random.split(rng, 3)
         q = jnp.asarray(self.home_qpos, jnp.float32)
         noise = jax.random.uniform(k_q, (self.arm.n,), minval=-self.init_noise, maxval=self.init_noise)
@@ -114,6 +117,7 @@ class PickCube(base.ControlledEnv):
         return q, jnp.zeros(self.mj_model.nv), {}
 
     def init_data(self, d, task):
+        """``ctrl`` from the home keyframe (finger servos at their initial opening)."""
         return d.replace(ctrl=jnp.asarray(self.home_ctrl, d.ctrl.dtype))
 
     # -- task quantities ------------------------------------------------------------------------
@@ -145,6 +149,7 @@ class PickCube(base.ControlledEnv):
         return ee, cube, reach_dist, lifted
 
     def observe(self, ps):
+        """(38,): the layout in the module docstring."""
         d = ps.data
         ee, cube, _, _ = self._quantities(ps)
         rot = d.site_xmat[self.arm.site_id].reshape(3, 3)
@@ -157,6 +162,7 @@ class PickCube(base.ControlledEnv):
         ])
 
     def evaluate(self, prev, new, action):
+        """Staged reward, done (cube off the table) and metrics, as in the module docstring."""
         d = new.data
         _, cube, reach_dist, lifted = self._quantities(new)
         grasp = self.grasping(d)

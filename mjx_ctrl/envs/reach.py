@@ -99,6 +99,7 @@ class Reach(base.ControlledEnv):
 
     # -- episode --------------------------------------------------------------------------------
     def sample_init(self, rng):
+        """Home pose plus joint noise, and the task: ``target_pos`` (3,) world m[, ``target_rot`` (3, 3)]."""
         k_q, k_t, k_ax, k_ang = jax.random.split(rng, 4)
         n = self.arm.n
         q = jnp.asarray(self.home_qpos, jnp.float32)
@@ -115,6 +116,7 @@ class Reach(base.ControlledEnv):
         return q, jnp.zeros(self.mj_model.nv), task
 
     def init_data(self, d, task):
+        """Panda: the finger servos hold the fingers at their initial opening."""
         if self._grip is not None:  # hold the fingers where they start (no gripper controller here)
             d = d.replace(ctrl=d.ctrl.at[np.asarray(self._grip.actuator_idx)].set(
                 jnp.asarray(self.robot.gripper_init_qpos, d.ctrl.dtype)))
@@ -133,6 +135,7 @@ class Reach(base.ControlledEnv):
         return p, dist, err, ang
 
     def observe(self, ps):
+        """(2n + 9,), or (2n + 12,) with ``orientation``: the layout in the module docstring."""
         d = ps.data
         p, _, err, _ = self._errors(ps)
         parts = [d.qpos[np.asarray(self.arm.qpos_idx)], d.qvel[np.asarray(self.arm.dof_idx)], p,
@@ -142,6 +145,7 @@ class Reach(base.ControlledEnv):
         return jnp.concatenate(parts)
 
     def evaluate(self, prev, new, action):
+        """Reward, done (0: the time limit ends episodes) and metrics, as in the module docstring."""
         _, dist, _, ang = self._errors(new)
         success = dist < self.success_threshold
         if self.orientation:

@@ -14,6 +14,8 @@ from mjx_ctrl import models
 
 @dataclasses.dataclass(frozen=True)
 class RobotSpec:
+    """A robot the task envs know: model loader, site / joint names, home pose (rad; fingers in m)."""
+
     name: str
     load: Callable[[], mujoco.MjModel]
     site: str
@@ -24,9 +26,11 @@ class RobotSpec:
     gripper_init_qpos: Optional[tuple] = None
 
     def arm(self, mj: mujoco.MjModel) -> arm_lib.Arm:
+        """The arm's :class:`~mjx_ctrl.arm.Arm` in ``mj`` (site, joints, base site)."""
         return arm_lib.Arm.from_model(mj, site=self.site, joints=self.joints, base_site=self.base_site)
 
     def gripper(self, mj: mujoco.MjModel) -> Optional[arm_lib.Arm]:
+        """The finger joints as an ``Arm`` (no site), or None for a robot without a gripper."""
         if self.gripper_joints is None:
             return None
         return arm_lib.Arm.from_model(mj, site=None, joints=self.gripper_joints)
@@ -56,6 +60,7 @@ ROBOTS = {"panda": PANDA, "ur5e": UR5E}
 
 
 def get(name: str) -> RobotSpec:
+    """``ROBOTS[name]``; ValueError naming ``robot`` for an unknown name."""
     if name not in ROBOTS:
         raise ValueError(f"robot: unknown robot {name!r}; expected one of {sorted(ROBOTS)}")
     return ROBOTS[name]

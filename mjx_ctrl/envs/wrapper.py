@@ -97,6 +97,7 @@ class ControllerWrapper(brax_base.Wrapper):
 
     @property
     def action_size(self) -> int:
+        """The stack's ``action_dim`` (each entry in [-1, 1])."""
         return self.stack.action_dim
 
     @property
@@ -104,6 +105,7 @@ class ControllerWrapper(brax_base.Wrapper):
         return self.env.unwrapped.sys
 
     def reset(self, rng: jax.Array) -> brax_base.State:
+        """The inner env's reset, prepared, with fresh controller states in a :class:`PipelineState`."""
         state = self.env.reset(rng)
         m = self._model
         d = _refresh_brax_fields(m, sim.prepare(m, state.pipeline_state))
@@ -111,6 +113,8 @@ class ControllerWrapper(brax_base.Wrapper):
         return state.replace(pipeline_state=PipelineState(data=d, ctrl=states, task={}))
 
     def step(self, state: brax_base.State, action: jax.Array) -> brax_base.State:
+        """``action`` (action_size,) in [-1, 1]: controlled substeps here, then the inner env's ``step`` for
+        observation, reward, done and metrics (see the module docstring)."""
         m = self._model
         ps = state.pipeline_state
         ctrl_action = policy_to_controller_action(self.stack, action)
@@ -132,11 +136,13 @@ class FreshAutoResetWrapper(brax_base.Wrapper):
     """
 
     def reset(self, rng: jax.Array) -> brax_base.State:
+        """The inner (batched) reset; ``rng`` (B, 2) keys, one per env, also seed the later resets."""
         state = self.env.reset(rng)
         state.info["reset_rng"] = jax.vmap(lambda k: jax.random.fold_in(k, 0x5EED))(rng)
         return state
 
     def step(self, state: brax_base.State, action: jax.Array) -> brax_base.State:
+        """The inner step, then a fresh reset of the envs that are done (``done`` stays 1 on that step)."""
         if "steps" in state.info:
             steps = state.info["steps"]
             state.info.update(steps=jnp.where(state.done, jnp.zeros_like(steps), steps))
