@@ -23,9 +23,10 @@ from mjx_ctrl import compat, interpolators, models, rotations  # noqa: E402
 from mjx_ctrl.arm import Arm, ArmState, read as read_arm  # noqa: E402
 from mjx_ctrl.base import Controller, nums2array, scale_action  # noqa: E402
 from mjx_ctrl.factory import NAMES, from_config, make  # noqa: E402
+from mjx_ctrl import sharding, sim  # noqa: E402  (batched rollouts over local devices)
 
 __all__ = [
     "Arm", "ArmState", "Controller", "NAMES", "compat", "enable_compilation_cache", "from_config", "interpolators", "make", "models",
-    "nums2array", "read_arm", "rotations", "scale_action",
+    "nums2array", "read_arm", "rotations", "scale_action", "sharding", "sim",
 ]
 __version__ = "0.1.0"

@@ -27,7 +27,7 @@ def _demo(args) -> int:
     from mujoco import mjx
 
     import mjx_ctrl
-    from mjx_ctrl import models, rotations, sim
+    from mjx_ctrl import models, rotations, sharding, sim
 
     if args.x64:
         jax.config.update("jax_enable_x64", True)
@@ -64,18 +64,25 @@ def _demo(args) -> int:
         p, r = d.site_xpos[arm.site_id], d.site_xmat[arm.site_id].reshape(3, 3)
         return jnp.linalg.norm(tp - p), jnp.linalg.norm(rotations.mat_to_axis_angle(tr @ r.T))
 
-    @jax.jit
-    def reset():
-        return jax.vmap(lambda _: sim.init(m, d0, stack))(jnp.arange(B))
+    def world_step(d, s, tp, tr):
+        d, s = sim.policy_step(m, d, stack, s, policy(d, tp, tr), n_sub)
+        return d, s, errors(d, tp, tr)
 
-    @jax.jit
-    def step(d, states, tp, tr):
-        a = jax.vmap(policy)(d, tp, tr)
-        d, states = jax.vmap(lambda d, s, a: sim.policy_step(m, d, stack, s, a, n_sub))(d, states, a)
-        return d, states, jax.vmap(errors)(d, tp, tr)
+    # the arms split over the local devices, each device stepping its own B / n (one device: a jitted vmap)
+    if args.devices is not None and not 1 <= args.devices <= jax.local_device_count():
+        print(f"--devices: {args.devices} requested, {jax.local_device_count()} local device(s)", file=sys.stderr)
+        return 2
+    msh = sharding.mesh(jax.local_devices()[: args.devices] if args.devices else None)
+    target_pos, target_rot = sharding.shard((target_pos, target_rot), msh, field="arms")
+    init_all = sharding.batched(jax.vmap(lambda _: sim.init(m, d0, stack)), msh, field="arms")
+    step = sharding.batched(jax.vmap(world_step), msh, field="arms")
+
+    def reset():
+        return init_all(jnp.arange(B))
 
     print(f"mjx_ctrl demo: {B} Panda arms, OSC_POSE, {steps} policy steps x {n_sub} substeps of "
-          f"{mj.opt.timestep * 1e3:.0f} ms, {jax.devices()[0].platform}, {d0.qpos.dtype}")
+          f"{mj.opt.timestep * 1e3:.0f} ms, {sharding.size(msh)} {jax.devices()[0].platform} device(s), "
+          f"{d0.qpos.dtype}")
     t0 = time.time()
     d, states = reset()
     d, states, _ = step(d, states, target_pos, target_rot)  # compiles; the timed run starts from reset
@@ -162,7 +169,7 @@ def _train(args) -> int:
     cfg = train.build_config(
         name, controller=args.controller, impedance=args.impedance, robot=args.robot, num_envs=args.num_envs,
         num_timesteps=args.timesteps, num_evals=args.num_evals, seed=args.seed, randomize=args.randomize,
-        env_overrides={"substeps": args.substeps} if args.substeps else None,
+        env_overrides={"substeps": args.substeps} if args.substeps else None, devices=args.devices,
     )
     if cfg["task"] != args.task:
         print(f"preset {name!r} is a {cfg['task']} preset, not {args.task}", file=sys.stderr)
@@ -186,7 +193,7 @@ def _evaluate(args) -> int:
     from mjx_ctrl import train
 
     stats = train.evaluate(args.dir, num_episodes=args.episodes, seed=args.seed,
-                           deterministic=not args.stochastic)
+                           deterministic=not args.stochastic, devices=args.devices)
     print(f"{args.dir}: success rate {stats['success_rate']:.1%} (at the last step {stats['final_success_rate']:.1%}),"
           f" return {stats['return_mean']:.3f} ± {stats['return_std']:.3f} over {stats['episodes']} episodes")
     if args.json:
@@ -214,6 +221,8 @@ def main(argv=None) -> int:
     demo.add_argument("--steps", type=int, default=60, help="policy steps (20 Hz)")
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--x64", action="store_true", help="float64 (default float32)")
+    demo.add_argument("--devices", type=int, default=None, metavar="N",
+                      help="split the arms over the first N local devices (default: all)")
     demo.add_argument("--plot", default="demo_tracking.png", help="PNG path ('' to skip)")
     _cache_args(demo)
 
@@ -228,6 +237,8 @@ def main(argv=None) -> int:
     tr.add_argument("--num-evals", type=int, default=None)
     tr.add_argument("--substeps", type=int, default=None, help="physics substeps per env step")
     tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--devices", type=int, default=None, metavar="N",
+                    help="train on the first N local devices (default: all; num_envs must be a multiple of N)")
     tr.add_argument("--randomize", action="store_true", help="domain randomization (masses, damping, kp)")
     tr.add_argument("--out", required=True, help="run directory")
     tr.add_argument("--no-video", action="store_true")
@@ -241,6 +252,8 @@ def main(argv=None) -> int:
     ev.add_argument("dir")
     ev.add_argument("--episodes", type=int, default=128)
     ev.add_argument("--seed", type=int, default=1)
+    ev.add_argument("--devices", type=int, default=None, metavar="N",
+                    help="split the episodes over the first N local devices (default: all)")
     ev.add_argument("--stochastic", action="store_true", help="sample actions (default: the mean action)")
     ev.add_argument("--json", action="store_true", help="also print the numbers as JSON")
     ev.add_argument("--video", action="store_true", help="also render one episode to DIR/rollout.gif")

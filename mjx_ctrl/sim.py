@@ -34,6 +34,7 @@ class Stack(NamedTuple):
 
     @classmethod
     def of(cls, *controllers) -> "Stack":
+        """A stack of ``controllers`` in action order; ValueError if none, or if two drive one actuator."""
         if not controllers:
             raise ValueError("controllers: need at least one controller")
         acts = [a for c in controllers for a in c.arm.actuator_idx]
@@ -43,15 +44,18 @@ class Stack(NamedTuple):
 
     @property
     def action_dim(self) -> int:
+        """Length of the stack's action: the controllers' ``action_dim`` summed."""
         return sum(c.action_dim for c in self.controllers)
 
     @property
     def action_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(low, high)``, each (action_dim,): the controllers' ``action_limits`` concatenated."""
         lo = np.concatenate([c.action_limits[0] for c in self.controllers])
         hi = np.concatenate([c.action_limits[1] for c in self.controllers])
         return lo, hi
 
     def split(self, action: jnp.ndarray) -> list[jnp.ndarray]:
+        """``action`` (action_dim,) -> one slice per controller; ValueError for another shape."""
         action = jnp.asarray(action)
         if action.shape != (self.action_dim,):
             raise ValueError(f"action: expected shape ({self.action_dim},), got {action.shape}")
@@ -125,7 +129,11 @@ def policy_step(
     m: mjx.Model, d: mjx.Data, stack: Stack, states: tuple, action: jnp.ndarray, substeps: int = 25,
     sensors: bool = False,
 ) -> tuple[mjx.Data, tuple]:
-    """One policy step: ``set_goal`` on the prepared state, then ``substeps`` controlled substeps."""
+    """One policy step: ``set_goal`` on the prepared state, then ``substeps`` controlled substeps.
+
+    ``action`` (stack.action_dim,) in controller units; one world (``jax.vmap`` for many). Advances the
+    simulation by ``substeps * m.opt.timestep`` s and returns the prepared ``(d, states)``.
+    """
     states = tuple(c.set_goal(s, m, d, a) for c, s, a in zip(stack.controllers, states, stack.split(action)))
 
     def body(carry, _):
@@ -134,6 +142,26 @@ def policy_step(
 
     (d, states), _ = jax.lax.scan(body, (d, states), None, length=substeps)
     return d, states
+
+
+def rollout(
+    m: mjx.Model, d: mjx.Data, stack: Stack, states: tuple, actions: jnp.ndarray, substeps: int = 25,
+    sensors: bool = False, observe=None,
+) -> tuple[mjx.Data, tuple, Any]:
+    """``T`` policy steps of one world in a ``lax.scan``: ``actions`` (T, action_dim), ``d`` prepared.
+
+    Returns ``(d, states, trace)``: the final data and controller states, and ``observe(m, d)`` after every
+    policy step stacked on a leading (T,) axis (None without ``observe``). ``jax.vmap`` it over worlds;
+    :mod:`mjx_ctrl.sharding` runs it over several devices.
+    """
+
+    def body(carry, a):
+        d_, s_ = carry
+        d_, s_ = policy_step(m, d_, stack, s_, a, substeps, sensors)
+        return (d_, s_), (None if observe is None else observe(m, d_))
+
+    (d, states), trace = jax.lax.scan(body, (d, states), jnp.asarray(actions))
+    return d, states, trace
 
 
 def substeps_per_policy_step(m: Any, policy_freq: float = 20.0) -> int:

@@ -98,11 +98,37 @@ def make_env(task: str, **env_kwargs) -> envs.ControlledEnv:
     return envs.TASKS[task](**env_kwargs)
 
 
-def _fit_batch(num_envs: int, batch_size: int, num_minibatches: int) -> int:
-    """Smallest batch_size >= the given one with ``batch_size * num_minibatches % num_envs == 0`` (ppo.train)."""
-    step = num_envs * num_minibatches // math.gcd(num_envs, num_minibatches)  # lcm
-    total = max(1, math.ceil(batch_size * num_minibatches / step)) * step
-    return total // num_minibatches
+def _fit_batch(num_envs: int, batch_size: int, num_minibatches: int, devices: int = 1) -> int:
+    """Smallest batch_size >= the given one with ``batch_size * num_minibatches % num_envs == 0`` (ppo.train)
+    and ``batch_size % devices == 0`` (each device's share of a batch splits into the minibatches)."""
+    unit = math.lcm(num_envs // math.gcd(num_envs, num_minibatches), devices)
+    return max(1, math.ceil(batch_size / unit)) * unit
+
+
+def local_devices(devices: Optional[int] = None) -> list:
+    """The first ``devices`` of ``jax.local_devices()`` (all for None): what ``ppo.train`` pmaps over."""
+    avail = jax.local_devices()
+    if devices is None:
+        return list(avail)
+    n = int(devices)
+    if not 1 <= n <= len(avail):
+        raise ValueError(f"devices: {devices} requested, but this process has {len(avail)} local "
+                         f"{avail[0].platform} device(s)")
+    return list(avail[:n])
+
+
+def check_devices(cfg: Dict[str, Any], n_devices: int) -> None:
+    """ValueError naming the field if ``num_envs``, ``num_eval_envs`` or ``batch_size`` does not split
+    evenly over ``n_devices`` (Brax's PPO gives every device the same share)."""
+    for field in ("num_envs", "num_eval_envs", "batch_size"):
+        v = int(cfg["ppo"].get(field, n_devices))
+        if v % n_devices:
+            raise ValueError(f"{field}: {v} is not divisible by the {n_devices} devices used; use a multiple of "
+                             f"{n_devices}, or fewer devices (devices= / --devices)")
+
+
+def _round_up(x: int, n: int) -> int:
+    return -(-int(x) // n) * n
 
 
 def _network_factory(network: Dict[str, Any]):
@@ -127,8 +153,15 @@ def build_config(
     randomize: bool = False,
     env_overrides: Optional[Dict[str, Any]] = None,
     ppo_overrides: Optional[Dict[str, Any]] = None,
+    devices: Optional[int] = None,
 ) -> Dict[str, Any]:
-    """A complete, JSON-serialisable run configuration from a preset and overrides."""
+    """A complete, JSON-serialisable run configuration from a preset and overrides.
+
+    ``devices``: how many local devices PPO runs on (None: all of them, resolved when training). The preset's
+    ``num_envs`` (if the device count does not divide it: up to a multiple of devices x ``num_minibatches``)
+    and ``num_eval_envs`` are rounded up; values given here (``num_envs``, ``ppo_overrides``) must divide
+    evenly, else ValueError naming the field.
+    """
     cfg = preset(task_or_preset)
     cfg["preset"] = task_or_preset
     env_kw = cfg["env"]
@@ -150,14 +183,26 @@ def build_config(
     if num_evals is not None:
         ppo["num_evals"] = int(num_evals)
     ppo.update(ppo_overrides or {})
-    ppo["batch_size"] = _fit_batch(ppo["num_envs"], ppo["batch_size"], ppo["num_minibatches"])
+    n = len(local_devices(devices))
+    explicit = set(ppo_overrides or {}) | ({"num_envs"} if num_envs is not None else set())
+    if "num_envs" not in explicit and ppo["num_envs"] % n:  # keeps batch_size close to the preset's
+        ppo["num_envs"] = _round_up(ppo["num_envs"], n * ppo["num_minibatches"])
+    if "num_eval_envs" not in explicit:
+        ppo["num_eval_envs"] = _round_up(ppo["num_eval_envs"], n)
+    ppo["batch_size"] = _fit_batch(ppo["num_envs"], ppo["batch_size"], ppo["num_minibatches"], n)
     ppo["seed"] = int(seed)
     cfg["randomize"] = bool(randomize)
+    cfg["devices"] = None if devices is None else n
+    check_devices(cfg, n)
     return cfg
 
 
 @dataclasses.dataclass
 class TrainResult:
+    """What :func:`train` returns: the env, the config, the trained ``params`` and ``make_policy(params,
+    deterministic)`` (Brax's inference function: batched observations -> ``(actions in [-1, 1], extras)``),
+    the eval history, and the saved files (``files``: kind -> path) when ``out_dir`` was given."""
+
     env: Any
     config: Dict[str, Any]
     params: Any  # (normalizer, policy, value)
@@ -167,6 +212,7 @@ class TrainResult:
     out_dir: Optional[str] = None
     files: Dict[str, str] = dataclasses.field(default_factory=dict)
     notes: List[str] = dataclasses.field(default_factory=list)
+    devices: List[str] = dataclasses.field(default_factory=list)  # the local devices PPO and the evals ran on
 
 
 def _scalar_metrics(metrics: Dict[str, Any]) -> Dict[str, float]:
@@ -208,8 +254,10 @@ def train(
     """Trains PPO on a task preset (``"reach"``, ``"reach_tiny"``, ``"pick_cube"``).
 
     ``config_kwargs`` go to :func:`build_config` (``controller``, ``impedance``, ``robot``, ``num_envs``,
-    ``num_timesteps``, ``num_evals``, ``seed``, ``randomize``, ``env_overrides``, ``ppo_overrides``), or pass
-    a complete ``config``. With ``out_dir`` the run is saved there (see the module docstring).
+    ``num_timesteps``, ``num_evals``, ``seed``, ``randomize``, ``env_overrides``, ``ppo_overrides``, ``devices``),
+    or pass a complete ``config``. Brax pmaps the training over the first ``config["devices"]`` local devices
+    (all of them for None) and the evals are split over the same devices (see docs/multi_gpu.md). With
+    ``out_dir`` the run is saved there (see the module docstring).
     ``progress``: ``"print"`` (default), None, or ``fn(step, metrics)``, called after every eval.
 
     Evals (``num_evals`` of them, the first at step 0) run here, not in Brax's evaluator (``ppo.train`` gets
@@ -225,6 +273,8 @@ def train(
     from brax.training.agents.ppo import train as ppo
 
     cfg = config if config is not None else build_config(task_or_preset, **config_kwargs)
+    devices = local_devices(cfg.get("devices"))
+    check_devices(cfg, len(devices))
     env = make_env(cfg["task"], **cfg["env"])
     ppo_kw = dict(cfg["ppo"])
     num_eval_envs = int(ppo_kw.pop("num_eval_envs", 128))
@@ -239,7 +289,8 @@ def train(
 
     def policy_params_fn(step, make_policy, params):  # called at step 0 and after every training chunk
         if "fn" not in evaluator:
-            evaluator["fn"] = make_evaluator(env, make_policy, num_eval_envs, cfg["episode_length"])
+            evaluator["fn"] = make_evaluator(env, make_policy, num_eval_envs, cfg["episode_length"],
+                                             devices=devices)
         eval_key[0], k = jax.random.split(eval_key[0])
         stats = evaluator["fn"](_strong(params), k)
         history.append({"step": int(step), "time": time.time() - t0,
@@ -266,7 +317,7 @@ def train(
         print(f"training {cfg['preset']}: {type(env).__name__}, controller {env.arm_controller.name}"
               f" ({getattr(env.arm_controller, 'impedance_mode', 'fixed')}), action {env.action_size}, "
               f"obs {env.observation_size}, {env.substeps} substeps/step, {ppo_kw['num_envs']} envs, "
-              f"{ppo_kw['num_timesteps']:,} steps, devices {jax.devices()}", flush=True)
+              f"{ppo_kw['num_timesteps']:,} steps, {len(devices)} device(s) {devices}", flush=True)
     notes = []
     try:
         make_policy, params, _ = ppo.train(
@@ -279,6 +330,7 @@ def train(
             policy_params_fn=policy_params_fn,
             run_evals=False,
             num_eval_envs=1,
+            max_devices_per_host=len(devices),  # brax pmaps over jax.local_devices()[:len(devices)]
             **ppo_kw,
         )
     except _TimeUp:
@@ -288,7 +340,7 @@ def train(
         print(notes[-1], flush=True)
     train_time = time.time() - t0
     result = TrainResult(env=env, config=cfg, params=params, make_policy=make_policy, history=history,
-                         train_time=train_time, out_dir=out_dir, notes=notes)
+                         train_time=train_time, out_dir=out_dir, notes=notes, devices=[str(d) for d in devices])
     if out_dir is not None:
         save_run(result, out_dir, video=video)
     return result
@@ -320,11 +372,13 @@ def _save_checkpoint(out_dir: str, cfg: Dict[str, Any], params: Any, history: Li
 
 
 def save_run(result: TrainResult, out_dir: str, video: bool = True) -> None:
+    """Writes ``config.json``, ``params.pkl``, ``metrics.json``, ``reward_curve.png`` and, with ``video``
+    and where MuJoCo can render, ``rollout.gif`` into ``out_dir``; records them in ``result.files``."""
     from brax.io import model as brax_model
 
     os.makedirs(out_dir, exist_ok=True)
     files = result.files
-    cfg = dict(result.config, train_time_s=result.train_time, notes=list(result.notes))
+    cfg = dict(result.config, train_time_s=result.train_time, notes=list(result.notes), devices_used=result.devices)
     files["config"] = os.path.join(out_dir, "config.json")
     with open(files["config"], "w") as f:
         json.dump(cfg, f, indent=2)
@@ -348,6 +402,8 @@ def save_run(result: TrainResult, out_dir: str, video: bool = True) -> None:
 
 
 def plot_curve(history: List[Dict[str, Any]], path: str, title: str = "") -> str:
+    """Eval return (± std) and success rate against env steps, saved as a PNG at ``path`` (returned).
+    Switches matplotlib to its non-interactive ``Agg`` backend."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -398,6 +454,7 @@ def evaluate(
     seed: int = 1,
     deterministic: bool = True,
     episode_length: Optional[int] = None,
+    devices: Optional[int] = None,
 ) -> Dict[str, float]:
     """Success rate and return of a policy: ``run`` is a run directory or a :class:`TrainResult`.
 
@@ -405,28 +462,49 @@ def evaluate(
     ``success_rate`` (episodes with a successful step), ``final_success_rate`` (successful at the last
     step), ``return_mean``/``return_std``, ``final_distance_mean`` (m: EE-target distance for reach,
     EE-cube for pick_cube), ``episodes``, ``eval_time_s`` (compilation included on a first call).
+    ``devices``: the episodes are split over this many local devices (default all; ``num_episodes`` must be a
+    multiple of it).
     """
     if isinstance(run, TrainResult):
         env, cfg, params, make_policy = run.env, run.config, run.params, run.make_policy
     else:
         env, cfg, params, make_policy = load_run(run)
     T = int(episode_length or cfg["episode_length"])
-    fn = make_evaluator(env, make_policy, num_episodes, T, deterministic)
+    fn = make_evaluator(env, make_policy, num_episodes, T, deterministic, devices=local_devices(devices))
     return fn(_strong(params), jax.random.PRNGKey(seed))
 
 
-def make_evaluator(env, make_policy, num_episodes: int, episode_length: int, deterministic: bool = True):
-    """``fn(params, key) -> stats`` running ``num_episodes`` episodes of ``make_policy(params)`` (jitted once)."""
+def make_evaluator(env, make_policy, num_episodes: int, episode_length: int, deterministic: bool = True,
+                   devices: Optional[list] = None):
+    """``fn(params, key) -> stats`` running ``num_episodes`` episodes of ``make_policy(params)`` (jitted once).
 
-    @jax.jit
-    def run(params, key):
+    The episodes are split evenly over ``devices`` (jax devices, default all local ones; ValueError naming
+    ``num_episodes`` unless it is a multiple of their number), each device stepping its own share with no
+    communication. Every episode has its own reset and action keys, so the stats do not depend on how many
+    devices run them.
+    """
+    from mjx_ctrl import sharding
+
+    msh = sharding.mesh(devices)
+    n = sharding.size(msh)
+    if num_episodes % n:
+        raise ValueError(f"num_episodes: {num_episodes} eval episodes are not divisible by the {n} devices used; "
+                         f"use a multiple of {n}")
+
+    def episodes(params, reset_keys, act_keys):  # one device's share: (b, 2) keys each
         policy = make_policy(params, deterministic=deterministic)
-        k_reset, k_act = jax.random.split(key)
-        state = jax.vmap(env.reset)(jax.random.split(k_reset, num_episodes))
+        state = jax.vmap(env.reset)(reset_keys)
+        b = reset_keys.shape[0]
 
-        def body(carry, k):
+        def act(obs, key):  # one episode, its own key
+            return policy(obs[None], key)[0][0]
+
+        def body(carry, t):
             s, ret, solved, alive = carry
-            a, _ = policy(s.obs, k)
+            if deterministic:  # the mode: no key is used
+                a, _ = policy(s.obs, act_keys[0])
+            else:
+                a = jax.vmap(act)(s.obs, jax.vmap(jax.random.fold_in, (0, None))(act_keys, t))
             s = jax.vmap(env.step)(s, a)
             ret = ret + alive * s.reward
             succ = s.metrics.get("success", jnp.zeros_like(s.reward))
@@ -434,12 +512,17 @@ def make_evaluator(env, make_policy, num_episodes: int, episode_length: int, det
             alive = alive * (1.0 - s.done)
             return (s, ret, solved, alive), None
 
-        z = jnp.zeros(num_episodes)
-        (s, ret, solved, alive), _ = jax.lax.scan(
-            body, (state, z, z, jnp.ones(num_episodes)), jax.random.split(k_act, episode_length))
+        z = jnp.zeros(b)
+        (s, ret, solved, alive), _ = jax.lax.scan(body, (state, z, z, jnp.ones(b)), jnp.arange(episode_length))
         final = s.metrics.get("success", z)
-        dist = s.metrics.get("distance", s.metrics.get("reach_dist", jnp.full(num_episodes, jnp.nan)))
+        dist = s.metrics.get("distance", s.metrics.get("reach_dist", jnp.full(b, jnp.nan)))
         return ret, solved, final, dist
+
+    sharded = sharding.batched(episodes, msh, field="num_episodes", replicated=(0,))
+    keys = jax.jit(lambda key: tuple(jax.random.split(k, num_episodes) for k in jax.random.split(key)))
+
+    def run(params, key):
+        return sharded(params, *keys(key))
 
     def fn(params, key) -> Dict[str, float]:
         t0 = time.time()

@@ -1,0 +1,140 @@
+"""Batched controlled rollouts split over local devices (GPUs, or forced CPU host devices).
+
+The batch (world) axis of every array is split across a 1-D device mesh with axis name ``"batch"``; each
+device then steps its own ``B / N`` worlds (``shard_map`` over the vmapped step: no cross-device
+communication inside a step). With one device everything runs as before. ::
+
+    from mjx_ctrl import sharding, sim
+    msh = sharding.mesh()                                   # all of jax.local_devices()
+    step = sharding.policy_step(m, stack, msh, substeps=25)
+    d, states = step(d, states, actions)                    # (B, ...) trees, (B, action_dim) actions
+    run = sharding.rollout(m, stack, msh, substeps=25)
+    d, states, trace = run(d, states, action_seq)           # (B, T, action_dim) actions
+
+``d``/``states`` are batched (a leading ``B`` axis on every leaf, e.g. from ``jax.vmap(sim.init)``);
+``B`` must be divisible by the number of devices. The model ``m`` is shared by all worlds (replicated).
+Inputs are placed with :func:`shard` before the call (a no-op when they already are); outputs come back
+sharded the same way, so consecutive calls stay on their devices.
+"""
+
+from __future__ import annotations
+
+import inspect
+from typing import Any, Callable, Optional, Sequence
+
+import jax
+import numpy as np
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+from mjx_ctrl import sim
+
+AXIS = "batch"
+__all__ = ["AXIS", "batch_size", "batched", "mesh", "policy_step", "replicate", "rollout", "shard", "size"]
+
+
+def mesh(devices: Optional[Sequence[Any]] = None) -> Mesh:
+    """A 1-D mesh with axis ``"batch"`` over ``devices`` (default ``jax.local_devices()``)."""
+    devices = list(jax.local_devices() if devices is None else devices)
+    if not devices:
+        raise ValueError("devices: need at least one device")
+    if len({d.id for d in devices}) != len(devices):
+        raise ValueError(f"devices: each device may appear once, got {devices}")
+    return Mesh(np.asarray(devices, dtype=object), (AXIS,))
+
+
+def size(msh: Mesh) -> int:
+    """Number of devices in the mesh."""
+    return int(msh.devices.size)
+
+
+def batch_size(tree: Any, field: str = "batch") -> int:
+    """The common leading-axis size ``B`` of every array leaf of ``tree``; ValueError if they differ."""
+    sizes = set()
+    for path, leaf in jax.tree_util.tree_leaves_with_path(tree):
+        shape = np.shape(leaf)
+        if not shape:
+            raise ValueError(f"{field}: leaf {jax.tree_util.keystr(path)} is a scalar, it has no batch axis")
+        sizes.add(shape[0])
+    if not sizes:
+        raise ValueError(f"{field}: no array leaves")
+    if len(sizes) > 1:
+        raise ValueError(f"{field}: leaves have different leading (batch) sizes {sorted(sizes)}")
+    return sizes.pop()
+
+
+def _check_divisible(tree: Any, msh: Mesh, field: str) -> int:
+    b, n = batch_size(tree, field), size(msh)
+    if b % n:
+        raise ValueError(f"{field}: batch size {b} is not divisible by the {n} devices of the mesh; "
+                         f"use a multiple of {n}")
+    return b
+
+
+def shard(tree: Any, msh: Mesh, field: str = "batch") -> Any:
+    """``tree`` with the leading (B,) axis of every leaf split over the mesh (B/N rows per device)."""
+    _check_divisible(tree, msh, field)
+    return jax.device_put(tree, NamedSharding(msh, PartitionSpec(AXIS)))
+
+
+def replicate(tree: Any, msh: Mesh) -> Any:
+    """``tree`` copied whole onto every device of the mesh."""
+    return jax.device_put(tree, NamedSharding(msh, PartitionSpec()))
+
+
+def _shard_map(fn: Callable, msh: Mesh, in_specs: tuple) -> Callable:
+    """``fn`` on per-device slices (``shard_map``); every output split along its leading axis."""
+    sm = getattr(jax, "shard_map", None)
+    if sm is None:  # jax < 0.6.1
+        from jax.experimental.shard_map import shard_map as sm
+    params = inspect.signature(sm).parameters
+    check = {"check_vma": False} if "check_vma" in params else {"check_rep": False}
+    return sm(fn, mesh=msh, in_specs=in_specs, out_specs=PartitionSpec(AXIS), **check)
+
+
+def batched(fn: Callable, msh: Mesh, field: str = "batch", replicated: Sequence[int] = ()) -> Callable:
+    """``fn(*args)`` over batched pytrees (leading B axis), jitted, each device running ``fn`` on its B/N slice.
+
+    ``fn`` itself must be batched (e.g. a ``jax.vmap``) and act on every row independently; arguments at
+    the positions in ``replicated`` (e.g. policy parameters) are passed whole to every device. The result
+    checks ``B % N`` (ValueError naming ``field``), places its inputs (:func:`shard`, :func:`replicate`) and
+    returns batch-sharded outputs. ``.jitted(n_args)`` is the underlying ``jax.jit`` object (``.lower(*args)``
+    shows the compiled program).
+    """
+    replicated = frozenset(int(i) for i in replicated)
+    cache: dict = {}
+
+    def compiled(n_args: int):
+        if n_args not in cache:
+            specs = tuple(PartitionSpec() if i in replicated else PartitionSpec(AXIS) for i in range(n_args))
+            cache[n_args] = jax.jit(_shard_map(fn, msh, specs))
+        return cache[n_args]
+
+    def call(*args):
+        split = shard(tuple(a for i, a in enumerate(args) if i not in replicated), msh, field)
+        it = iter(split)
+        placed = [replicate(a, msh) if i in replicated else next(it) for i, a in enumerate(args)]
+        return compiled(len(args))(*placed)
+
+    call.jitted = compiled
+    return call
+
+
+def policy_step(m, stack: sim.Stack, msh: Mesh, substeps: int = 25, sensors: bool = False) -> Callable:
+    """``fn(d, states, action) -> (d, states)``: :func:`mjx_ctrl.sim.policy_step` for B worlds over the mesh.
+
+    ``d``: prepared ``mjx.Data`` (B, ...); ``states``: controller states (B, ...); ``action``: (B, action_dim).
+    """
+    step = jax.vmap(lambda d, s, a: sim.policy_step(m, d, stack, s, a, substeps, sensors))
+    return batched(step, msh)
+
+
+def rollout(m, stack: sim.Stack, msh: Mesh, substeps: int = 25, sensors: bool = False,
+            observe: Optional[Callable] = None) -> Callable:
+    """``fn(d, states, actions) -> (d, states, trace)``: :func:`mjx_ctrl.sim.rollout` for B worlds over the mesh.
+
+    ``actions``: (B, T, action_dim); ``trace``: ``observe(m, d)`` after each policy step, (B, T, ...), or None.
+    """
+    def one(d, s, a):
+        return sim.rollout(m, d, stack, s, a, substeps, sensors, observe)
+
+    return batched(jax.vmap(one), msh)
