@@ -540,7 +540,7 @@ def make_evaluator(env, make_policy, num_episodes: int, episode_length: int, det
     return fn
 
 
-def render_rollout(env, make_policy, params, episode_length: int, path: str, width: int = 320, height: int = 240,
+def render_rollout(env, make_policy, params, episode_length: int, path: str, width: int = 480, height: int = 360,
                    seed: int = 0) -> Tuple[Optional[str], str]:
     """One deterministic episode rendered with ``mujoco.Renderer`` to a GIF (PIL).
 
@@ -551,6 +551,12 @@ def render_rollout(env, make_policy, params, episode_length: int, path: str, wid
         from PIL import Image
 
         renderer = mujoco.Renderer(env.mj_model, height, width)
+        cam = mujoco.MjvCamera()  # a free camera on the model's centre, from the front-right, slightly above
+        cam.lookat[:] = env.mj_model.stat.center
+        cam.distance, cam.azimuth, cam.elevation = 1.4 * float(env.mj_model.stat.extent), 145.0, -25.0
+        light = env.mj_model.vis.headlight
+        saved_light = (np.array(light.ambient), np.array(light.diffuse))
+        light.ambient[:], light.diffuse[:] = 0.45, 0.65  # the shipped models have no lights of their own
     except Exception as e:  # no GL context, no PIL, ...
         return None, f"no rollout video: rendering unavailable ({type(e).__name__}: {e}); try MUJOCO_GL=egl"
     try:
@@ -558,6 +564,9 @@ def render_rollout(env, make_policy, params, episode_length: int, path: str, wid
         reset, step = jax.jit(env.reset), jax.jit(env.step)
         act = jax.jit(lambda o, k: policy(o[None], k)[0][0])
         s = reset(jax.random.PRNGKey(seed))
+        target0 = s.pipeline_state.task.get("target_pos")
+        if target0 is not None:  # frame the arm and its target
+            cam.lookat[:] = 0.5 * (np.asarray(env.mj_model.stat.center) + np.asarray(target0, float))
         mj_data = mujoco.MjData(env.mj_model)
         frames = []
         key = jax.random.PRNGKey(seed + 1)
@@ -568,11 +577,11 @@ def render_rollout(env, make_policy, params, episode_length: int, path: str, wid
             mj_data.qpos[:] = np.asarray(d.qpos)
             mj_data.qvel[:] = np.asarray(d.qvel)
             mujoco.mj_forward(env.mj_model, mj_data)
-            renderer.update_scene(mj_data)
+            renderer.update_scene(mj_data, camera=cam)
             target = s.pipeline_state.task.get("target_pos")
             if target is not None and renderer.scene.ngeom < renderer.scene.maxgeom:
                 g = renderer.scene.geoms[renderer.scene.ngeom]
-                mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_SPHERE, np.array([0.02, 0, 0]), np.asarray(target, float),
+                mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_SPHERE, np.array([0.035, 0, 0]), np.asarray(target, float),
                                     np.eye(3).ravel(), np.array([1.0, 0.2, 0.2, 0.8], np.float32))
                 renderer.scene.ngeom += 1
             frames.append(Image.fromarray(renderer.render()))
@@ -581,6 +590,7 @@ def render_rollout(env, make_policy, params, episode_length: int, path: str, wid
     except Exception as e:
         return None, f"no rollout video: rendering failed ({type(e).__name__}: {e})"
     finally:
+        light.ambient[:], light.diffuse[:] = saved_light
         try:
             renderer.close()
         except Exception:
