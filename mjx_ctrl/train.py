@@ -374,19 +374,11 @@ def _save_checkpoint(out_dir: str, cfg: Dict[str, Any], params: Any, history: Li
 def save_run(result: TrainResult, out_dir: str, video: bool = True) -> None:
     """Writes ``config.json``, ``params.pkl``, ``metrics.json``, ``reward_curve.png`` and, with ``video``
     and where MuJoCo can render, ``rollout.gif`` into ``out_dir``; records them in ``result.files``."""
-    from brax.io import model as brax_model
-
-    os.makedirs(out_dir, exist_ok=True)
     files = result.files
     cfg = dict(result.config, train_time_s=result.train_time, notes=list(result.notes), devices_used=result.devices)
-    files["config"] = os.path.join(out_dir, "config.json")
-    with open(files["config"], "w") as f:
-        json.dump(cfg, f, indent=2)
-    files["params"] = os.path.join(out_dir, "params.pkl")
-    brax_model.save_params(files["params"], jax.tree.map(np.asarray, result.params))
-    files["metrics"] = os.path.join(out_dir, "metrics.json")
-    with open(files["metrics"], "w") as f:
-        json.dump(result.history, f, indent=1)
+    _save_checkpoint(out_dir, cfg, result.params, result.history)
+    for key, name in (("config", "config.json"), ("params", "params.pkl"), ("metrics", "metrics.json")):
+        files[key] = os.path.join(out_dir, name)
     try:
         files["curve"] = plot_curve(result.history, os.path.join(out_dir, "reward_curve.png"),
                                     title=f"{cfg['preset']}: {result.env.arm_controller.name}")
