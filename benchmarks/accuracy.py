@@ -30,8 +30,7 @@ NAMES = ["OSC_POSE", "OSC_POSITION", "JOINT_POSITION", "JOINT_VELOCITY", "IK_POS
 
 def torques(name, qpos, qvel, act, precision=None):
     mj = models.panda()
-    arm = mjx_ctrl.Arm.from_model(mj, site=models.PANDA_SITE, joints=models.PANDA_ARM_JOINTS,
-                                  base_site=models.PANDA_BASE_SITE)
+    arm, _ = models.panda_arms(mj)
     m = mjx.put_model(mj)
     d0 = mjx.make_data(m)
     ctrl = mjx_ctrl.make(name, arm)

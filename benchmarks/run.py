@@ -52,6 +52,24 @@ def _timeit(f, *args, min_time=0.5, max_iters=200):
     return compile_s, (time.perf_counter() - t0) / n
 
 
+def _alternate(fns, rounds=3, calls=3):
+    """Best seconds per call of each compiled thunk in ``fns``, timed in alternation: ``rounds`` rounds
+    of ``calls`` calls each (one warm-up call first)."""
+    import jax
+
+    for f in fns:
+        jax.block_until_ready(f())
+    best = [float("inf")] * len(fns)
+    for _ in range(rounds):
+        for i, f in enumerate(fns):
+            t0 = time.perf_counter()
+            for _ in range(calls):
+                out = f()
+            jax.block_until_ready(out)
+            best[i] = min(best[i], (time.perf_counter() - t0) / calls)
+    return best
+
+
 def _device():
     import jax
 
@@ -63,16 +81,10 @@ def _device():
 
 
 def _panda_setup(scene: str):
-    import mjx_ctrl
     from mjx_ctrl import models
 
-    if scene == "arm":
-        mj = models.panda()
-    else:
-        mj = models.panda_cube()
-    arm = mjx_ctrl.Arm.from_model(mj, site=models.PANDA_SITE, joints=models.PANDA_ARM_JOINTS,
-                                  base_site=models.PANDA_BASE_SITE)
-    grip = mjx_ctrl.Arm.from_model(mj, site=None, joints=models.PANDA_GRIPPER_JOINTS)
+    mj = models.panda() if scene == "arm" else models.panda_cube()
+    arm, grip = models.panda_arms(mj)
     return mj, arm, grip
 
 
@@ -128,7 +140,7 @@ def bench_controllers(batches, names, dtypes, log, save=lambda: None, rows=None)
     return rows
 
 
-def bench_loop(batches, scenes, substeps, log, policy_steps=3, save=lambda: None, rows=None):
+def bench_loop(batches, scenes, substeps, log, policy_steps=3, rounds=3, save=lambda: None, rows=None):
     import jax
     import jax.numpy as jnp
     from mujoco import mjx
@@ -158,8 +170,15 @@ def bench_loop(batches, scenes, substeps, log, policy_steps=3, save=lambda: None
                 return jax.lax.scan(body, d, None, length=substeps)[0]
 
             phys_step = jax.jit(jax.vmap(physics_only))
-            c1, t1 = _timeit(ctrl_step, d, st, acts, min_time=1.0, max_iters=policy_steps)
-            c0, t0 = _timeit(phys_step, d, min_time=1.0, max_iters=policy_steps)
+            # Compile both, then time them in alternation and keep each one's best round: on a shared or
+            # frequency-scaling machine this keeps the overhead fraction from comparing different moments.
+            t = time.perf_counter()
+            f1 = ctrl_step.lower(d, st, acts).compile()
+            c1 = time.perf_counter() - t
+            t = time.perf_counter()
+            f0 = phys_step.lower(d).compile()
+            c0 = time.perf_counter() - t
+            t1, t0 = _alternate([lambda: f1(d, st, acts), lambda: f0(d)], rounds=rounds, calls=policy_steps)
             row = {"section": "loop", "scene": scene, "batch": B, "substeps": substeps,
                    "compile_s": c1, "compile_physics_only_s": c0,
                    "substeps_per_s": B * substeps / t1, "policy_steps_per_s": B / t1,

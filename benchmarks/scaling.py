@@ -67,11 +67,10 @@ def _rollout_setup(scene: str):
     from mjx_ctrl import models, sim
 
     mj = models.panda() if scene == "arm" else models.panda_cube()
-    arm = mjx_ctrl.Arm.from_model(mj, site=models.PANDA_SITE, joints=models.PANDA_ARM_JOINTS,
-                                  base_site=models.PANDA_BASE_SITE)
+    arm, grip = models.panda_arms(mj)
     ctrls = [mjx_ctrl.make("OSC_POSE", arm)]
     if scene == "cube":
-        ctrls.append(mjx_ctrl.make("GRIP", mjx_ctrl.Arm.from_model(mj, site=None, joints=models.PANDA_GRIPPER_JOINTS)))
+        ctrls.append(mjx_ctrl.make("GRIP", grip))
     return mj, sim.Stack.of(*ctrls)
 
 

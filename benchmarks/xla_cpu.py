@@ -27,8 +27,7 @@ def worker(B: int, iters: int) -> dict:
     from mjx_ctrl import models, sim
 
     mj = models.panda()
-    arm = mjx_ctrl.Arm.from_model(mj, site=models.PANDA_SITE, joints=models.PANDA_ARM_JOINTS,
-                                  base_site=models.PANDA_BASE_SITE)
+    arm, _ = models.panda_arms(mj)
     stack = sim.Stack.of(mjx_ctrl.make("OSC_POSE", arm))
     m = mjx.put_model(mj)
     d0 = mjx.make_data(m)

@@ -1,10 +1,18 @@
-"""Keeps XLA:CPU fast for MJX on every jax version (see README, "CPU speed").
+"""Keeps XLA:CPU fast for MJX on every jax version (see README, "CPU speed", and docs/xla_cpu.md).
 
-jax 0.7-0.10's XLA:CPU "fusion emitters" make vmapped MJX steps ~1000x slower than jax 0.6.2. The
-default install pins jax 0.6.2; on a newer jax this module appends ``--xla_cpu_use_fusion_emitters=false``
-to ``XLA_FLAGS`` before jax starts (GPU backends ignore the flag). jaxlib >= 0.11 removed the flag
-and aborts on it, so it is set only for jaxlib 0.7-0.10. Set ``MJX_CTRL_KEEP_XLA_FLAGS=1`` to
-leave ``XLA_FLAGS`` untouched.
+Two flags are appended to ``XLA_FLAGS`` before jax starts (GPU backends ignore both):
+
+* ``--xla_cpu_multi_thread_eigen=false`` (jaxlib 0.6-0.11): XLA:CPU runs a batched matmul of tiny
+  matrices (MJX's 3x3 / nv x nv / nefc x nv products under ``vmap``) as one multi-threaded Eigen call
+  per matrix; the thread hand-off dominates. Single-threaded Eigen made a vmapped (6, 7) @ (7, 6) at
+  B=4096 7.5x faster and the MJX constraint solve 1.3x faster; fusions still run on all cores. Large
+  matmuls (e.g. a policy network on CPU) then use one core.
+* ``--xla_cpu_use_fusion_emitters=false`` (jaxlib 0.7-0.10 only): jax 0.7-0.10's "fusion emitters" make
+  vmapped MJX steps ~1000x slower than jax 0.6.2 (the default install pins 0.6.2). jaxlib 0.11
+  removed the flag and aborts on it.
+
+A flag already present in ``XLA_FLAGS`` is left as the user set it. ``MJX_CTRL_KEEP_XLA_FLAGS=1``
+leaves ``XLA_FLAGS`` untouched.
 """
 
 from __future__ import annotations
@@ -15,6 +23,7 @@ import warnings
 from importlib import metadata
 
 FLAG = "--xla_cpu_use_fusion_emitters=false"
+EIGEN_FLAG = "--xla_cpu_multi_thread_eigen=false"
 
 
 def _version(pkg: str) -> tuple[int, ...]:
@@ -29,11 +38,23 @@ def needs_flag() -> bool:
     return (0, 7) <= _version("jaxlib") < (0, 11)
 
 
+def flags_to_add() -> list[str]:
+    """The flags this jaxlib gets (the names were checked against jaxlib 0.6.2, 0.10.2 and 0.11.2)."""
+    v = _version("jaxlib")
+    out = []
+    if (0, 6) <= v < (0, 12):
+        out.append(EIGEN_FLAG)
+    if needs_flag():
+        out.append(FLAG)
+    return out
+
+
 def configure() -> None:
-    if os.environ.get("MJX_CTRL_KEEP_XLA_FLAGS") or not needs_flag():
+    if os.environ.get("MJX_CTRL_KEEP_XLA_FLAGS"):
         return
     flags = os.environ.get("XLA_FLAGS", "")
-    if "xla_cpu_use_fusion_emitters" in flags:
+    add = [f for f in flags_to_add() if f.split("=")[0] not in flags]
+    if not add:
         return
     if "jax" in sys.modules:
         try:
@@ -44,11 +65,12 @@ def configure() -> None:
             started = True
         if started:
             warnings.warn(
-                f"jax was initialised before mjx_ctrl: XLA:CPU may be ~1000x slow for MJX; set XLA_FLAGS={FLAG}",
+                "jax was initialised before mjx_ctrl: XLA:CPU may be slow for MJX; set "
+                f"XLA_FLAGS='{' '.join(add)}'",
                 stacklevel=3,
             )
             return
-    os.environ["XLA_FLAGS"] = (flags + " " + FLAG).strip()
+    os.environ["XLA_FLAGS"] = " ".join([flags] + add).strip()
 
 
 def enable_compilation_cache(path: str | None = None) -> str:

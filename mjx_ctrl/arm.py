@@ -18,6 +18,8 @@ import mujoco
 import numpy as np
 from mujoco import mjx
 
+from mjx_ctrl import linalg
+
 _HINGE_OR_SLIDE = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 
 
@@ -207,7 +209,7 @@ def read(arm: Arm, m: mjx.Model, d: mjx.Data) -> ArmState:
     if arm.site_id >= 0:
         jp, jr = site_jacobian(m, d, arm.site_id, arm.site_body)
         pos, rot = d.site_xpos[arm.site_id], d.site_xmat[arm.site_id].reshape(3, 3)
-        vel, omega = jp @ d.qvel, jr @ d.qvel
+        vel, omega = linalg.mv(jp, d.qvel), linalg.mv(jr, d.qvel)
         J_pos, J_ori = jp[:, dof], jr[:, dof]
     else:
         z3 = jnp.zeros(3, d.qpos.dtype)
@@ -230,4 +232,4 @@ def base_velocity(arm: Arm, m: mjx.Model, d: mjx.Data) -> tuple[jnp.ndarray, jnp
         z = jnp.zeros(3, d.qvel.dtype)
         return z, z
     jp, jr = site_jacobian(m, d, arm.base_site_id, arm.base_body)
-    return jp @ d.qvel, jr @ d.qvel
+    return linalg.mv(jp, d.qvel), linalg.mv(jr, d.qvel)

@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
+from mjx_ctrl.linalg import mm
+
 
 def _safe_norm(v: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
     """Returns ``(|v|, is_zero)``; the norm's gradient is finite at 0."""
@@ -150,7 +152,7 @@ def quat_slerp(q0: jnp.ndarray, q1: jnp.ndarray, fraction: jnp.ndarray) -> jnp.n
 
 def euler_to_mat(e: jnp.ndarray) -> jnp.ndarray:
     """robosuite's ``euler2mat``: angles (..., 3) rad -> (..., 3, 3), intrinsic X-Y-Z, ``Rx(e0) @ Ry(e1) @ Rz(e2)``."""
-    return _rx(e[..., 0]) @ _ry(e[..., 1]) @ _rz(e[..., 2])
+    return mm(mm(_rx(e[..., 0]), _ry(e[..., 1])), _rz(e[..., 2]))
 
 
 def mat_to_euler(r: jnp.ndarray) -> jnp.ndarray:

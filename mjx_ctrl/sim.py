@@ -138,10 +138,19 @@ def policy_step(
 
     def body(carry, _):
         d_, s_ = carry
-        return substep(m, d_, stack, s_, sensors), None
+        return _same_dtypes(substep(m, d_, stack, s_, sensors), carry), None
 
     (d, states), _ = jax.lax.scan(body, (d, states), None, length=substeps)
     return d, states
+
+
+def _same_dtypes(new, old):
+    """``new`` with every leaf cast to the dtype of the matching leaf of ``old``: the substep loop keeps the
+    precision of the data it was given (e.g. float32 data stepped with a float64 model under
+    ``jax_enable_x64``, as a Brax ``System`` built from numpy arrays is, would otherwise come back float64
+    and break the scan carry)."""
+    return jax.tree.map(lambda n, o: n.astype(o.dtype) if hasattr(o, "dtype") and n.dtype != o.dtype else n,
+                        new, old)
 
 
 def rollout(
@@ -157,7 +166,7 @@ def rollout(
 
     def body(carry, a):
         d_, s_ = carry
-        d_, s_ = policy_step(m, d_, stack, s_, a, substeps, sensors)
+        d_, s_ = _same_dtypes(policy_step(m, d_, stack, s_, a, substeps, sensors), carry)
         return (d_, s_), (None if observe is None else observe(m, d_))
 
     (d, states), trace = jax.lax.scan(body, (d, states), jnp.asarray(actions))

@@ -44,9 +44,7 @@ def case_names():
 @functools.lru_cache(maxsize=None)
 def panda_arm(base_pos=None, base_quat=None):
     mj = models.panda(base_pos=base_pos, base_quat=base_quat)
-    arm = mjx_ctrl.Arm.from_model(mj, site=models.PANDA_SITE, joints=models.PANDA_ARM_JOINTS,
-                                  base_site=models.PANDA_BASE_SITE)
-    grip = mjx_ctrl.Arm.from_model(mj, site=None, joints=models.PANDA_GRIPPER_JOINTS)
+    arm, grip = models.panda_arms(mj)
     return mj, arm, grip
 
 

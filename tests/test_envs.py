@@ -234,6 +234,28 @@ def test_controller_wrapper_on_brax_pipeline_env():
     assert "pipeline_step" not in vars(inner)
 
 
+def test_controller_wrapper_under_x64_keeps_the_inner_dtypes():
+    """Under jax_enable_x64 a brax System is float64 while an env may hand float32 data to its pipeline; the
+    controlled substep loop keeps the data's dtypes (it used to fail: float32 carry in, float64 out)."""
+    from conftest import precision
+
+    with precision("float64"):
+        inner = TorquePanda(n_frames=3)
+        mj = models.panda()
+        arm = mjx_ctrl.Arm.from_model(mj, site=models.PANDA_SITE, joints=models.PANDA_ARM_JOINTS,
+                                      base_site=models.PANDA_BASE_SITE)
+        env = envs.ControllerWrapper(inner, [mjx_ctrl.make("OSC_POSE", arm)])
+        s0 = jax.jit(env.reset)(jax.random.PRNGKey(0))
+        s = jax.jit(env.step)(s0, jnp.asarray([0, 0, 1.0, 0, 0, 0]))
+        s = jax.jit(env.step)(s, jnp.asarray([0, 0, 1.0, 0, 0, 0]))
+        d0, d = s0.pipeline_state.data, s.pipeline_state.data
+        assert d0.qpos.dtype == jnp.float32 and inner.sys.body_mass.dtype == jnp.float64  # the mixed case
+        for a, b in zip(jax.tree.leaves(s0.pipeline_state), jax.tree.leaves(s.pipeline_state)):
+            assert a.dtype == b.dtype
+        assert float(d.site_xpos[inner.site, 2]) > float(d0.site_xpos[inner.site, 2])  # and it still moves up
+        assert np.isfinite(float(s.reward))
+
+
 # -- PickCube ----------------------------------------------------------------------------------------------
 def test_pick_cube_reset_step():
     env = envs.PickCube(substeps=5)

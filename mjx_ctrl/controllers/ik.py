@@ -28,6 +28,7 @@ import numpy as np
 from mjx_ctrl import arm as arm_lib
 from mjx_ctrl import base, rotations
 from mjx_ctrl.controllers import opspace
+from mjx_ctrl.linalg import mm, mv, tmv
 
 
 class IKState(NamedTuple):
@@ -79,7 +80,7 @@ class IK(base.Controller):
     def _current(self, s: IKState, a: arm_lib.ArmState):
         if self.input_ref_frame == "base":
             rt = s.origin_ori.T
-            return rt @ (a.pos - s.origin_pos), rt @ a.rot
+            return mv(rt, a.pos - s.origin_pos), mm(rt, a.rot)
         return a.pos, a.rot
 
     def init(self, m, d, goal_update_mode: str = "achieved") -> IKState:
@@ -128,22 +129,22 @@ class IK(base.Controller):
         cur_p, cur_r = self._current(s, a)
         desired = s.goal_update_mode == 1
         tp = jnp.where(desired, s.target_pos, cur_p) + dpos
-        tr = rotations.axis_angle_to_mat(drot) @ jnp.where(desired, s.target_ori, cur_r)
+        tr = mm(rotations.axis_angle_to_mat(drot), jnp.where(desired, s.target_ori, cur_r))
         if self.input_ref_frame == "base":
-            tp_w, tr_w = s.origin_pos + s.origin_ori @ tp, s.origin_ori @ tr
+            tp_w, tr_w = s.origin_pos + mv(s.origin_ori, tp), mm(s.origin_ori, tr)
         else:
             tp_w, tr_w = tp, tr
         twist = jnp.concatenate(
             [
                 self.k_pos * (tp_w - a.pos) / self.integration_dt,
-                self.k_ori * rotations.mat_to_axis_angle(tr_w @ a.rot.T) / self.integration_dt,
+                self.k_ori * rotations.mat_to_axis_angle(mm(tr_w, a.rot.T)) / self.integration_dt,
             ]
         )
         J = a.J_full
-        jjt = J @ J.T
-        dq = J.T @ jnp.linalg.solve(jjt + self.damping**2 * jnp.eye(6, dtype=J.dtype), twist)
-        proj = J.T @ opspace.psd_pinv(jjt, opspace.default_rtol(J.dtype)) @ J  # J⁺ J
-        dq = dq + (jnp.eye(self.arm.n, dtype=J.dtype) - proj) @ (jnp.asarray(self.nullspace_gains) * (s.q0 - a.q))
+        jjt = mm(J, J.T)
+        dq = tmv(J, jnp.linalg.solve(jjt + self.damping**2 * jnp.eye(6, dtype=J.dtype), twist))
+        proj = mm(mm(J.T, opspace.psd_pinv(jjt, opspace.default_rtol(J.dtype))), J)  # J⁺ J
+        dq = dq + mv(jnp.eye(self.arm.n, dtype=J.dtype) - proj, jnp.asarray(self.nullspace_gains) * (s.q0 - a.q))
         mx = jnp.max(jnp.abs(dq))
         dq = dq * jnp.where(mx > self.max_dq, self.max_dq / jnp.where(mx > 0, mx, 1.0), 1.0)
         goal = jnp.clip(a.q + dq * self.integration_dt, jnp.asarray(self.arm.joint_min), jnp.asarray(self.arm.joint_max))
@@ -153,7 +154,7 @@ class IK(base.Controller):
     def torque(self, s: IKState, m, d):
         """Joint torques (n,) N·m towards ``goal_qpos`` (plus ``qfrc_bias``), before the ctrlrange clip."""
         a = arm_lib.read(self.arm, m, d)
-        tau = a.M @ (s.kp * (s.goal_qpos - a.q) + s.kd * (-a.qd)) + self._compensation(a)
+        tau = mv(a.M, s.kp * (s.goal_qpos - a.q) + s.kd * (-a.qd)) + self._compensation(a)
         return base.finite_torque(tau, self._compensation(a)), s
 
 

@@ -19,6 +19,7 @@ import numpy as np
 from mjx_ctrl import arm as arm_lib
 from mjx_ctrl import base, compat, interpolators
 from mjx_ctrl.controllers import _joint_common as jc
+from mjx_ctrl.linalg import mv
 
 
 class JointPositionState(NamedTuple):
@@ -118,7 +119,7 @@ class JointPosition(base.Controller):
         """Joint torques (n,) N·m, before the ctrlrange clip, and the advanced state."""
         a = arm_lib.read(self.arm, m, d)
         q_d, interp = jc.interp_next(self, s.interp, s.goal_qpos)
-        tau = a.M @ (s.kp * (q_d - a.q) + s.kd * (-a.qd)) + self._compensation(a)
+        tau = mv(a.M, s.kp * (q_d - a.q) + s.kd * (-a.qd)) + self._compensation(a)
         return base.finite_torque(tau, self._compensation(a)), s._replace(interp=interp)
 
 

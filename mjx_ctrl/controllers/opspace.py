@@ -5,14 +5,15 @@ semantics (``np.linalg.pinv(a, rcond=1e-15)``: eigenvalues with ``|λ| <= rtol *
 exact singularity the torques stay finite, per arm, so a singular arm never affects others in a batch.
 
 Speed: an eigen-decomposition is a LAPACK call per matrix on CPU (≈4 µs for 6x6, most of the
-controller's time). :func:`psd_pinv` therefore inverts through an unrolled Cholesky factorisation
-(elementwise ops that vectorise across the batch) and falls back to the eigen-decomposition only for
-the matrices whose Cholesky pivots are tiny (relative pivot below ``FALLBACK_PIVOT``: far above the
-truncation threshold, so the two paths agree wherever the fast one is taken). Under ``jax.vmap`` the
-fallback runs only on the flagged arms (gathered, up to 1/16 of the batch; beyond that on all of
-them), through ``jax.custom_batching.custom_vmap``. ``M`` (SPD, with armature) is always solved by
-the unrolled Cholesky. ``method="eigh"`` keeps the plain eigen-decomposition everywhere (use it to
-differentiate through the controller: custom_vmap has no derivative rule).
+controller's time). :func:`psd_pinv` therefore inverts through an unrolled Cholesky factorisation and
+the inverse of its factor (elementwise ops that vectorise across the batch, then small products), and
+falls back to the eigen-decomposition only for the matrices whose Cholesky pivots are tiny (relative
+pivot below ``FALLBACK_PIVOT``: far above the truncation threshold, so the two paths agree wherever
+the fast one is taken). Under ``jax.vmap`` the fallback runs only on the flagged arms (gathered, up to
+1/16 of the batch; beyond that on all of them), through ``jax.custom_batching.custom_vmap``. ``M``
+(SPD, with armature) is always inverted through its Cholesky factor. ``method="eigh"`` keeps the plain
+eigen-decomposition everywhere (use it to differentiate through the controller: custom_vmap has no
+derivative rule).
 """
 
 from __future__ import annotations
@@ -23,6 +24,8 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 from jax import lax
+
+from mjx_ctrl.linalg import mm, mv, tmv
 
 FALLBACK_PIVOT = {"float64": 1e-9, "float32": 1e-3}
 """Relative Cholesky pivot (``pivot / max diag``) under which the eigen-decomposition is used."""
@@ -39,11 +42,12 @@ def eigh_pinv(a: jnp.ndarray, rtol: float) -> jnp.ndarray:
     w, v = jnp.linalg.eigh(a)
     keep = jnp.abs(w) > rtol * jnp.max(jnp.abs(w), axis=-1, keepdims=True)
     inv = jnp.where(keep, 1.0 / jnp.where(keep, w, 1.0), 0.0)
-    return (v * inv[..., None, :]) @ jnp.swapaxes(v, -1, -2)
+    return mm(v * inv[..., None, :], jnp.swapaxes(v, -1, -2))
 
 
 def _cholesky(a: jnp.ndarray):
-    """Unrolled Cholesky of SPD ``a`` (..., n, n): rows of L as dict entries, and the pivots (..., n)."""
+    """Unrolled Cholesky of SPD ``a`` (..., n, n): entries of L as a dict ``{(i, j): (...,)}``, and the
+    pivots (..., n)."""
     n = a.shape[-1]
     L, piv = {}, []
     for j in range(n):
@@ -62,37 +66,40 @@ def _cholesky(a: jnp.ndarray):
     return L, jnp.stack(piv, axis=-1)
 
 
-def _cho_solve(L: dict, n: int, b: jnp.ndarray) -> jnp.ndarray:
-    """Solves ``L Lᵀ x = b`` for ``b`` (..., n, k), forward then back substitution, row by row."""
-    y = []
+def cholesky_inverse_factor(a: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
+    """``(L⁻¹, pivots)`` for SPD ``a`` (..., n, n) = L Lᵀ: ``L⁻¹`` (..., n, n) lower triangular, so that
+    ``a⁻¹ = L⁻ᵀ L⁻¹``; the squared Cholesky pivots (..., n) tell how close ``a`` is to singular.
+
+    Written as unrolled scalar operations over the batch, then small products (:mod:`mjx_ctrl.linalg`):
+    on CPU this is several times faster than a factorisation followed by substitution for each
+    right-hand side, and it has no LAPACK call."""
+    n = a.shape[-1]
+    L, piv = _cholesky(a)
+    Li = {}
     for i in range(n):
-        t = b[..., i, :]
-        for k in range(i):
-            t = t - L[i, k][..., None] * y[k]
-        y.append(t / L[i, i][..., None])
-    x = [None] * n
-    for i in reversed(range(n)):
-        t = y[i]
-        for k in range(i + 1, n):
-            t = t - L[k, i][..., None] * x[k]
-        x[i] = t / L[i, i][..., None]
-    return jnp.stack(x, axis=-2)
+        Li[i, i] = 1.0 / L[i, i]
+        for j in range(i):
+            t = L[i, j] * Li[j, j]
+            for k in range(j + 1, i):
+                t = t + L[i, k] * Li[k, j]
+            Li[i, j] = -t * Li[i, i]
+    z = jnp.zeros_like(L[0, 0])
+    rows = [jnp.stack([Li[i, j] if j <= i else z for j in range(n)], axis=-1) for i in range(n)]
+    return jnp.stack(rows, axis=-2), piv
 
 
 def spd_solve(a: jnp.ndarray, b: jnp.ndarray) -> jnp.ndarray:
-    """``a⁻¹ b`` for SPD ``a`` (..., n, n) and ``b`` (..., n, k) by an unrolled Cholesky factorisation."""
-    L, _ = _cholesky(a)
-    return _cho_solve(L, a.shape[-1], b)
+    """``a⁻¹ b`` for SPD ``a`` (..., n, n) and ``b`` (..., n, k), through :func:`cholesky_inverse_factor`."""
+    li, _ = cholesky_inverse_factor(a)
+    return mm(jnp.swapaxes(li, -1, -2), mm(li, b))
 
 
 def _fast_inverse(a: jnp.ndarray, dtype_name: str):
     """(inverse through Cholesky, ok) for symmetric ``a`` (..., n, n); ok False where a pivot is tiny."""
-    n = a.shape[-1]
     a = 0.5 * (a + jnp.swapaxes(a, -1, -2))
-    L, piv = _cholesky(a)
+    li, piv = cholesky_inverse_factor(a)
     scale = jnp.max(jnp.abs(jnp.diagonal(a, axis1=-2, axis2=-1)), axis=-1)
-    eye = jnp.broadcast_to(jnp.eye(n, dtype=a.dtype), a.shape)
-    inv = _cho_solve(L, n, eye)
+    inv = mm(jnp.swapaxes(li, -1, -2), li)
     ok = (jnp.min(piv, axis=-1) > FALLBACK_PIVOT[dtype_name] * scale) & jnp.all(jnp.isfinite(inv), axis=(-2, -1))
     return inv, ok
 
@@ -148,8 +155,11 @@ class OpSpace(NamedTuple):
 
 def opspace(M: jnp.ndarray, J: jnp.ndarray, rtol: float, method: str = "auto") -> OpSpace:
     """Λ_full = pinv(J M⁻¹ Jᵀ), Λ_pos / Λ_ori = pinv of its diagonal 3x3 blocks; ``M`` (n, n), ``J`` (6, n)."""
-    minv_jt = spd_solve(M, J.T)
-    a = J @ minv_jt
+    # M = L Lᵀ, W = L⁻¹ Jᵀ: J M⁻¹ Jᵀ = Wᵀ W (symmetric PSD by construction), M⁻¹ Jᵀ = L⁻ᵀ W.
+    li, _ = cholesky_inverse_factor(M)
+    w = mm(li, J.T)
+    minv_jt = mm(jnp.swapaxes(li, -1, -2), w)
+    a = mm(w.T, w)
     return OpSpace(
         lambda_full=psd_pinv(a, rtol, method),
         lambda_pos=psd_pinv(a[:3, :3], rtol, method),
@@ -164,6 +174,6 @@ def nullspace_torque(os: OpSpace, M, q0, q, qd, kp: float = 10.0) -> jnp.ndarray
 
     ``M`` (n, n); ``q0``, ``q`` (n,) rad; ``qd`` (n,) rad/s; ``kp`` 1/s². Returns (n,) N·m.
     """
-    a = M @ (kp * (q0 - q) - 2.0 * jnp.sqrt(kp) * qd)
+    a = mv(M, kp * (q0 - q) - 2.0 * jnp.sqrt(kp) * qd)
     # Nᵀ a = a - Jᵀ Λ_fullᵀ (M⁻¹Jᵀ)ᵀ a, without forming N.
-    return a - os.J.T @ (os.lambda_full.T @ (os.minv_jt.T @ a))
+    return a - tmv(os.J, tmv(os.lambda_full, tmv(os.minv_jt, a)))

@@ -25,6 +25,7 @@ import numpy as np
 from mjx_ctrl import arm as arm_lib
 from mjx_ctrl import base, compat, interpolators, rotations
 from mjx_ctrl.controllers import opspace
+from mjx_ctrl.linalg import mm, mv, tmv
 
 
 class OSCState(NamedTuple):
@@ -110,25 +111,25 @@ class OSC(base.Controller):
     def world_to_origin_frame(self, s: OSCState, vec: jnp.ndarray) -> jnp.ndarray:
         """World point (3,) -> base frame: ``R_oᵀ v - R_oᵀ p_o`` (m)."""
         rt = s.origin_ori.T
-        return rt @ vec + (-rt @ s.origin_pos)
+        return mv(rt, vec) + (-mv(rt, s.origin_pos))
 
     def goal_origin_to_eef_pose(self, s: OSCState, a: arm_lib.ArmState) -> jnp.ndarray:
         """(4, 4) end-effector pose in the base frame."""
         rt = s.origin_ori.T
-        top = jnp.concatenate([rt @ a.rot, (rt @ a.pos + (-rt @ s.origin_pos))[:, None]], axis=1)
+        top = jnp.concatenate([mm(rt, a.rot), (mv(rt, a.pos) + (-mv(rt, s.origin_pos)))[:, None]], axis=1)
         return jnp.concatenate([top, jnp.array([[0.0, 0.0, 0.0, 1.0]], top.dtype)], axis=0)
 
     def _current(self, s: OSCState, a: arm_lib.ArmState) -> tuple[jnp.ndarray, jnp.ndarray]:
         """Current EE pose in the controller frame."""
         if self._base:
-            return self.world_to_origin_frame(s, a.pos), s.origin_ori.T @ a.rot
+            return self.world_to_origin_frame(s, a.pos), mm(s.origin_ori.T, a.rot)
         return a.pos, a.rot
 
     def _to_world(self, s: OSCState, pos=None, ori=None):
         if not self._base:
             return pos, ori
-        wp = None if pos is None else s.origin_pos + s.origin_ori @ pos
-        wo = None if ori is None else s.origin_ori @ ori
+        wp = None if pos is None else s.origin_pos + mv(s.origin_ori, pos)
+        wo = None if ori is None else mm(s.origin_ori, ori)
         return wp, wo
 
     # -- goals ------------------------------------------------------------------------------------
@@ -146,7 +147,7 @@ class OSC(base.Controller):
             mode = s.goal_update_mode
         _, cur = self._current(s, a)
         r_err = compat.delta_rotation(delta, self.quirks)
-        goal = r_err @ jnp.where(mode == 1, s.goal_ori, cur)
+        goal = mm(r_err, jnp.where(mode == 1, s.goal_ori, cur))
         return self._limit_ori(goal)
 
     def _limit_pos(self, goal):
@@ -161,7 +162,7 @@ class OSC(base.Controller):
         lo, hi = jnp.asarray(self.orientation_limits[0]), jnp.asarray(self.orientation_limits[1])
         ec = jnp.clip(e, lo, hi)
         # Rebuild the extrinsic x-y-z rotation Rz(c) Ry(b) Rx(a) only where a clip happened.
-        r = rotations._rz(ec[2]) @ rotations._ry(ec[1]) @ rotations._rx(ec[0])
+        r = mm(mm(rotations._rz(ec[2]), rotations._ry(ec[1])), rotations._rx(ec[0]))
         return jnp.where(jnp.any(ec != e), r, goal)
 
     def _interp_targets(self, s: OSCState, a: arm_lib.ArmState, goal_pos, goal_ori) -> OSCState:
@@ -307,10 +308,10 @@ class OSC(base.Controller):
         rtol = self.pinv_rtol if self.pinv_rtol is not None else opspace.default_rtol(a.M.dtype)
         ops = opspace.opspace(a.M, a.J_full, rtol, self.pinv_method)
         if self.uncouple_pos_ori:
-            wrench = jnp.concatenate([ops.lambda_pos @ force, ops.lambda_ori @ moment])
+            wrench = jnp.concatenate([mv(ops.lambda_pos, force), mv(ops.lambda_ori, moment)])
         else:
-            wrench = ops.lambda_full @ jnp.concatenate([force, moment])
-        tau = a.J_full.T @ wrench + self._compensation(a)
+            wrench = mv(ops.lambda_full, jnp.concatenate([force, moment]))
+        tau = tmv(a.J_full, wrench) + self._compensation(a)
         tau = tau + opspace.nullspace_torque(ops, a.M, s.q0, a.q, a.qd, self.nullspace_kp)
         return base.finite_torque(tau, self._compensation(a)), s
 

@@ -220,6 +220,16 @@ def panda(base_pos=None, base_quat=None):
     return mujoco.MjModel.from_xml_string(panda_xml_string(base_pos, base_quat))
 
 
+def panda_arms(mj_model):
+    """``(arm, gripper)``: the :class:`mjx_ctrl.Arm` descriptions of the Panda in a model built by
+    :func:`panda` or :func:`panda_cube` (or any model with the same names): the 7-joint arm with its
+    end-effector site ``PANDA_SITE`` and base site ``PANDA_BASE_SITE``, and the 2 finger joints."""
+    from mjx_ctrl.arm import Arm
+
+    arm = Arm.from_model(mj_model, site=PANDA_SITE, joints=PANDA_ARM_JOINTS, base_site=PANDA_BASE_SITE)
+    return arm, Arm.from_model(mj_model, site=None, joints=PANDA_GRIPPER_JOINTS)
+
+
 def ur5e_xml_string(base_pos=None, base_quat=None):
     """Returns the text of ``ur5e.xml`` with the base body ``ur5e_base`` placed.
 

@@ -41,7 +41,9 @@
        iterations). Under jax.vmap MJX's solver loop runs until the slowest arm of the batch is done,
        and the fluid model costs more than the rest of fwd_velocity; on a 2-core CPU at B=1024 the
        substep went from 48 ms to 26 ms and its compile from 18 s to 11 s with density=0,
-       viscosity=0, iterations=5, ls_iterations=8 (MuJoCo Playground's Panda budget). None of these
+       viscosity=0, iterations=5, ls_iterations=8 (MuJoCo Playground's Panda budget). ls_iterations=4
+       then cut the constraint solve a further 12-24 % (B=4096, arm and arm + cube) with the same
+       qacc: within 4e-6 of a 100 / 50 solve in float32, as with 8. None of these
        options enter J, M, qfrc_bias or the controllers (the parity fixtures are unaffected).
        timestep 0.002 (robosuite SIMULATION_TIMESTEP), Euler, Newton, impratio 20 are robosuite's.
        Cone: robosuite uses cone="elliptic". MJX 3.17 (JAX backend) supports
@@ -57,7 +59,7 @@
        frictionloss (0.1 per arm joint) is kept: it is part of robosuite's dynamics. -->
   <option timestep="0.002" integrator="Euler" gravity="0 0 -9.81" density="0"
           viscosity="0" impratio="20" cone="pyramidal" solver="Newton"
-          iterations="5" tolerance="1e-08" ls_iterations="8"/>
+          iterations="5" tolerance="1e-08" ls_iterations="4"/>
 
   <default>
     <default class="robot0_visual">

@@ -24,7 +24,7 @@
   models.robosuite_options(m, cone=True) restores robosuite's exact options, elliptic cone included.
     * timestep 0.002, Euler, Newton: robosuite's values.
     * density 0, viscosity 0 (robosuite: 1.2, 2e-5, air drag): off for MJX speed, as in panda.xml.
-    * iterations 5, ls_iterations 8 (robosuite: 100 / 50), as in panda.xml. MJX's solver is a
+    * iterations 5, ls_iterations 4 (robosuite: 100 / 50), as in panda.xml. MJX's solver is a
       while loop that runs until every world of a batch has converged or hit the cap, so the cap
       sets the cost. Measured with the grasp script (docs/scenes.md): with 2 iterations the
       contact solve blows up (the cube is thrown off the table); 4 / 4 up to 10 / 10 keep it at
@@ -72,7 +72,7 @@
   <!-- panda.xml:option:begin -->
   <option timestep="0.002" integrator="Euler" gravity="0 0 -9.81" density="0"
           viscosity="0" impratio="20" cone="pyramidal" solver="Newton"
-          iterations="5" tolerance="1e-08" ls_iterations="8"/>
+          iterations="5" tolerance="1e-08" ls_iterations="4"/>
   <!-- panda.xml:option:end -->
   <!-- the scene's own override (see the header): impratio 1, not robosuite's 20 -->
   <option impratio="1"/>
