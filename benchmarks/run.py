@@ -140,7 +140,7 @@ def bench_controllers(batches, names, dtypes, log, save=lambda: None, rows=None)
     return rows
 
 
-def bench_loop(batches, scenes, substeps, log, policy_steps=3, rounds=3, save=lambda: None, rows=None):
+def bench_loop(batches, scenes, substeps, log, policy_steps=1, rounds=3, save=lambda: None, rows=None):
     import jax
     import jax.numpy as jnp
     from mujoco import mjx
