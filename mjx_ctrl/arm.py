@@ -16,6 +16,7 @@ from typing import NamedTuple, Optional, Sequence
 import jax.numpy as jnp
 import mujoco
 import numpy as np
+from jax import lax
 from mujoco import mjx
 
 from mjx_ctrl import linalg
@@ -188,6 +189,15 @@ def _dense_m(m: mjx.Model, d: mjx.Data) -> jnp.ndarray:
     return M
 
 
+def _pick(x: jnp.ndarray, idx: tuple[int, ...], axis: int = 0) -> jnp.ndarray:
+    """``x`` at the static indices ``idx`` along ``axis``: a slice when they are consecutive (the usual
+    case: an arm's dofs are contiguous), else a gather (slower on CPU under vmap)."""
+    i0 = idx[0]
+    if tuple(idx) == tuple(range(i0, i0 + len(idx))):
+        return lax.slice_in_dim(x, i0, i0 + len(idx), axis=axis)
+    return jnp.take(x, np.asarray(idx), axis=axis)
+
+
 def site_jacobian(m: mjx.Model, d: mjx.Data, site_id: int, body_id: int) -> tuple[jnp.ndarray, jnp.ndarray]:
     """World-frame ``(jacp, jacr)`` of a site, each ``(3, nv)`` (the layout of ``mj_jacSite``)."""
     jp, jr = mjx.jac(m, d, d.site_xpos[site_id], body_id)
@@ -201,16 +211,16 @@ def read(arm: Arm, m: mjx.Model, d: mjx.Data) -> ArmState:
     Under ``jit``, quantities a controller does not use are removed by XLA, so joint-space controllers
     do not pay for Jacobians.
     """
-    dof = np.asarray(arm.dof_idx)
-    q = d.qpos[np.asarray(arm.qpos_idx)]
-    qd = d.qvel[dof]
-    M = _dense_m(m, d)[dof[:, None], dof[None, :]]
-    bias = d.qfrc_bias[dof]
+    dof = arm.dof_idx
+    q = _pick(d.qpos, arm.qpos_idx)
+    qd = _pick(d.qvel, dof)
+    M = _pick(_pick(_dense_m(m, d), dof, 0), dof, 1)
+    bias = _pick(d.qfrc_bias, dof)
     if arm.site_id >= 0:
         jp, jr = site_jacobian(m, d, arm.site_id, arm.site_body)
         pos, rot = d.site_xpos[arm.site_id], d.site_xmat[arm.site_id].reshape(3, 3)
         vel, omega = linalg.mv(jp, d.qvel), linalg.mv(jr, d.qvel)
-        J_pos, J_ori = jp[:, dof], jr[:, dof]
+        J_pos, J_ori = _pick(jp, dof, 1), _pick(jr, dof, 1)
     else:
         z3 = jnp.zeros(3, d.qpos.dtype)
         pos, rot, vel, omega = z3, jnp.eye(3, dtype=d.qpos.dtype), z3, z3

@@ -248,7 +248,7 @@ ROBOSUITE_OPTIONS = {"density": 1.2, "viscosity": 2e-5, "iterations": 100, "ls_i
                      "tolerance": 1e-8, "impratio": 20.0, "timestep": 0.002}
 """robosuite 1.5.1's simulation options (base.xml + MuJoCo defaults). The shipped models keep
 robosuite's timestep, integrator, solver and impratio but turn the air drag off and use 5 Newton /
-8 line-search iterations, for MJX speed (see the comment in ``panda.xml``)."""
+4 line-search iterations, for MJX speed (see the comment in ``panda.xml``)."""
 
 
 def robosuite_options(mj_model, cone=False):
@@ -474,7 +474,7 @@ def panda_cube(base_pos=None, base_quat=None, cube_pos=None, cube_half_size=None
     nq = 16 (7 arm, 2 fingers, cube free joint), nv = 15, nu = 9 (as ``panda()``). Only the
     ``PANDA_CUBE_PAIRS`` contacts exist (finger pads / fingers with the cube, cube with table and
     floor, fingers with the table). Solver options are panda.xml's MJX budget (Newton, 5 iterations,
-    8 line-search iterations, pyramidal cone, no air drag) with impratio 1; see panda_cube.xml and
+    4 line-search iterations, pyramidal cone, no air drag) with impratio 1; see panda_cube.xml and
     docs/scenes.md (``robosuite_options(m, cone=True)`` restores robosuite's).
     Reset with ``mujoco.mj_resetDataKeyframe(m, d, m.key(SCENE_KEYFRAME).id)`` or
     ``d.replace(qpos=m.key_qpos[0], ctrl=m.key_ctrl[0])`` in MJX.
