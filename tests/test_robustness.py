@@ -216,3 +216,30 @@ def test_fast_pinv_equals_the_eigen_pinv_on_mixed_batches(dtype):
         a = jnp.asarray(np.concatenate([sing[:4], reg[4:]]), dt).reshape(8, 5, 6, 6)
         ref = np.asarray(opspace.eigh_pinv(a, rtol))
         assert np.all(np.abs(np.asarray(nested(a)) - ref) <= tol * np.abs(ref).max(axis=(2, 3), keepdims=True))
+
+
+def test_small_products_and_the_inverse_cholesky_factor():
+    """mjx_ctrl.linalg's products equal ``@`` (with batch dims, under vmap); L⁻¹ of the unrolled Cholesky
+    is lower triangular with L⁻ᵀ L⁻¹ = a⁻¹ (float64)."""
+    from mjx_ctrl import linalg
+    from mjx_ctrl.controllers import opspace
+
+    with precision("float64"):
+        g = np.random.default_rng(5)
+        a, b, x = g.normal(size=(4, 6, 7)), g.normal(size=(4, 7, 3)), g.normal(size=(4, 7))
+        np.testing.assert_allclose(linalg.mm(a, b), a @ b, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(jax.vmap(linalg.mm)(a, b), a @ b, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(linalg.mv(a, x), np.einsum("bij,bj->bi", a, x), rtol=1e-12, atol=1e-12)
+        y = g.normal(size=(4, 6))
+        np.testing.assert_allclose(linalg.tmv(a, y), np.einsum("bji,bj->bi", a, y), rtol=1e-12, atol=1e-12)
+        s = g.normal(size=(4, 7, 7))
+        spd = s @ s.transpose(0, 2, 1) + 0.1 * np.eye(7)
+        li, piv = jax.vmap(opspace.cholesky_inverse_factor)(jnp.asarray(spd))
+        li = np.asarray(li)
+        assert np.all(np.triu(li, 1) == 0)
+        np.testing.assert_allclose(li.transpose(0, 2, 1) @ li, np.linalg.inv(spd), rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(np.asarray(piv), np.diagonal(np.linalg.cholesky(spd), axis1=1, axis2=2) ** 2,
+                                   rtol=1e-9)
+        rhs = g.normal(size=(4, 7, 6))
+        np.testing.assert_allclose(jax.vmap(opspace.spd_solve)(jnp.asarray(spd), jnp.asarray(rhs)),
+                                   np.linalg.solve(spd, rhs), rtol=1e-8, atol=1e-8)
