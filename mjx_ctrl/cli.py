@@ -246,7 +246,8 @@ def main(argv=None) -> int:
                     help="stop at the first eval after MIN minutes and keep that policy")
     tr.add_argument("--x64", action="store_true")
     tr.add_argument("--fast-compile", action="store_true",
-                    help=f"XLA:CPU: skip expensive LLVM passes ({_FAST_COMPILE_FLAG}): ~40%% faster compiles")
+                    help=f"XLA:CPU: skip expensive LLVM passes ({_FAST_COMPILE_FLAG}): faster compiles of the "
+                         "training program (a Panda policy step alone: 5-10%%)")
     _cache_args(tr)
     ev = sub.add_parser("evaluate", help="success rate and return of a saved run")
     ev.add_argument("dir")
