@@ -33,13 +33,18 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 
 
+def _compile(f, *args):
+    """(compiled ``f`` for ``args``, seconds the compile took) of a ``jax.jit``-ed ``f``."""
+    t = time.perf_counter()
+    c = f.lower(*args).compile()
+    return c, time.perf_counter() - t
+
+
 def _timeit(f, *args, min_time=0.5, max_iters=200):
     """(compile_s, seconds per call) of ``jax.jit``-ed ``f`` (already jitted, lowered here)."""
     import jax
 
-    t = time.perf_counter()
-    c = f.lower(*args).compile()
-    compile_s = time.perf_counter() - t
+    c, compile_s = _compile(f, *args)
     out = c(*args)
     jax.block_until_ready(out)
     n, t0 = 0, time.perf_counter()
@@ -172,12 +177,8 @@ def bench_loop(batches, scenes, substeps, log, policy_steps=1, rounds=3, save=la
             phys_step = jax.jit(jax.vmap(physics_only))
             # Compile both, then time them in alternation and keep each one's best round: on a shared or
             # frequency-scaling machine this keeps the overhead fraction from comparing different moments.
-            t = time.perf_counter()
-            f1 = ctrl_step.lower(d, st, acts).compile()
-            c1 = time.perf_counter() - t
-            t = time.perf_counter()
-            f0 = phys_step.lower(d).compile()
-            c0 = time.perf_counter() - t
+            f1, c1 = _compile(ctrl_step, d, st, acts)
+            f0, c0 = _compile(phys_step, d)
             t1, t0 = _alternate([lambda: f1(d, st, acts), lambda: f0(d)], rounds=rounds, calls=policy_steps)
             row = {"section": "loop", "scene": scene, "batch": B, "substeps": substeps,
                    "compile_s": c1, "compile_physics_only_s": c0,

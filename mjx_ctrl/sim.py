@@ -134,7 +134,8 @@ def policy_step(
     ``action`` (stack.action_dim,) in controller units; one world (``jax.vmap`` for many). Advances the
     simulation by ``substeps * m.opt.timestep`` s and returns the prepared ``(d, states)``.
     """
-    states = tuple(c.set_goal(s, m, d, a) for c, s, a in zip(stack.controllers, states, stack.split(action)))
+    goals = tuple(c.set_goal(s, m, d, a) for c, s, a in zip(stack.controllers, states, stack.split(action)))
+    states = _same_dtypes(goals, states)
 
     def body(carry, _):
         d_, s_ = carry
@@ -145,8 +146,8 @@ def policy_step(
 
 
 def _same_dtypes(new, old):
-    """``new`` with every leaf cast to the dtype of the matching leaf of ``old``: the substep loop keeps the
-    precision of the data it was given (e.g. float32 data stepped with a float64 model under
+    """``new`` with every leaf cast to the dtype of the matching leaf of ``old``: a policy step returns data
+    and controller states in the precision it was given (e.g. float32 data stepped with a float64 model under
     ``jax_enable_x64``, as a Brax ``System`` built from numpy arrays is, would otherwise come back float64
     and break the scan carry)."""
     return jax.tree.map(lambda n, o: n.astype(o.dtype) if hasattr(o, "dtype") and n.dtype != o.dtype else n,
@@ -166,7 +167,7 @@ def rollout(
 
     def body(carry, a):
         d_, s_ = carry
-        d_, s_ = _same_dtypes(policy_step(m, d_, stack, s_, a, substeps, sensors), carry)
+        d_, s_ = policy_step(m, d_, stack, s_, a, substeps, sensors)
         return (d_, s_), (None if observe is None else observe(m, d_))
 
     (d, states), trace = jax.lax.scan(body, (d, states), jnp.asarray(actions))

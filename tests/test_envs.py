@@ -204,9 +204,7 @@ class TorquePanda(PipelineEnv):
 
 def test_controller_wrapper_on_brax_pipeline_env():
     inner = TorquePanda(n_frames=5)
-    mj = models.panda()
-    arm = mjx_ctrl.Arm.from_model(mj, site=models.PANDA_SITE, joints=models.PANDA_ARM_JOINTS,
-                                  base_site=models.PANDA_BASE_SITE)
+    arm, _ = models.panda_arms(models.panda())
     env = envs.ControllerWrapper(inner, [mjx_ctrl.make("OSC_POSE", arm)])
     assert env.action_size == 6 and env.substeps == 5 and env.observation_size == inner.observation_size
     reset, step = jax.jit(env.reset), jax.jit(env.step)
@@ -241,9 +239,7 @@ def test_controller_wrapper_under_x64_keeps_the_inner_dtypes():
 
     with precision("float64"):
         inner = TorquePanda(n_frames=3)
-        mj = models.panda()
-        arm = mjx_ctrl.Arm.from_model(mj, site=models.PANDA_SITE, joints=models.PANDA_ARM_JOINTS,
-                                      base_site=models.PANDA_BASE_SITE)
+        arm, _ = models.panda_arms(models.panda())
         env = envs.ControllerWrapper(inner, [mjx_ctrl.make("OSC_POSE", arm)])
         s0 = jax.jit(env.reset)(jax.random.PRNGKey(0))
         s = jax.jit(env.step)(s0, jnp.asarray([0, 0, 1.0, 0, 0, 0]))
