@@ -7,7 +7,9 @@
 Sections:
 
 * **controller**: a controller's ``torque`` alone from a prepared ``mjx.Data`` (site pose and
-  velocity, ``mjx.jac``, ``mjx.full_m``, Λ, nullspace, torques), vmapped over B arms: arm-evals/s.
+  velocity, ``mjx.jac``, ``mjx.full_m``, Λ, nullspace, torques), vmapped over B arms: arm-evals/s
+  per jitted call (dispatch included), and the device time of one evaluation inside a jitted loop
+  (what it costs inside ``lax.scan``, as in the substep loop).
 * **loop**: one jitted 20 Hz policy step (goal on substep 0, 25 controlled substeps of 2 ms in
   ``lax.scan``, the split MJX step), vmapped over B worlds: substeps/s and policy steps/s, with the
   controller and with the same physics under constant ctrl (the controller's share of the substep),
@@ -22,6 +24,7 @@ Results go to ``--out`` (default ``benchmarks/results``) as ``<tag>.json`` and `
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import platform
@@ -73,6 +76,47 @@ def _alternate(fns, rounds=3, calls=3):
             jax.block_until_ready(out)
             best[i] = min(best[i], (time.perf_counter() - t0) / calls)
     return best
+
+
+def _used_leaves(f, *args):
+    """Which leaves of ``args`` the output of ``f(*args)`` depends on (jaxpr dead-code elimination);
+    all of them where that internal API is missing."""
+    import jax
+
+    n = len(jax.tree.leaves(args))
+    try:
+        from jax._src.interpreters import partial_eval as pe
+
+        closed = jax.make_jaxpr(f)(*args)
+        _, used = pe.dce_jaxpr(closed.jaxpr, [True] * len(closed.jaxpr.outvars))
+        return list(used) if len(used) == n else [True] * n
+    except Exception:  # noqa: BLE001 - a benchmark helper; perturbing every leaf is only slower
+        return [True] * n
+
+
+def _in_loop(f, n, s, d):
+    """``n`` chained evaluations of the batched controller ``f(s, d)`` in one ``fori_loop``. Each adds
+    1e-30 x the previous torques' sum to every float input the controller reads, so XLA can neither
+    hoist the work out of the loop nor drop an iteration. Divided by ``n`` its time is the device time of
+    one evaluation inside a jitted loop, without the per-call dispatch (the perturbation included)."""
+    import jax
+    import jax.numpy as jnp
+
+    leaves, tree = jax.tree.flatten((s, d))
+    used = _used_leaves(f, s, d)
+
+    def body(_, tau):
+        e = 1e-30 * tau.sum(-1)
+
+        def nudge(x, u):
+            if not u or not jnp.issubdtype(x.dtype, jnp.floating):
+                return x
+            return x + e.reshape(e.shape + (1,) * (x.ndim - 1)).astype(x.dtype)
+
+        s_, d_ = jax.tree.unflatten(tree, [nudge(x, u) for x, u in zip(leaves, used)])
+        return f(s_, d_)
+
+    return jax.lax.fori_loop(0, n, body, f(s, d))
 
 
 def _device():
@@ -130,17 +174,21 @@ def bench_controllers(batches, names, dtypes, log, save=lambda: None, rows=None)
             def init(d):
                 return ctrl.set_goal(ctrl.init(m, d), m, d, act)
 
-            f = jax.jit(jax.vmap(lambda s, d: ctrl.torque(s, m, d)[0]))
+            one = jax.vmap(lambda s, d: ctrl.torque(s, m, d)[0])
+            f = jax.jit(one)
             for B in batches:
                 d = jax.tree.map(lambda x: x[:B], d_all)
                 s = jax.jit(jax.vmap(init))(d)
                 comp, dt = _timeit(f, s, d)
+                n = int(min(200, max(5, 0.05 / dt)))  # ~50 ms of work per timed call
+                _, dt_loop = _timeit(jax.jit(functools.partial(_in_loop, one, n)), s, d, max_iters=20)
                 row = {"section": "controller", "controller": name, "dtype": dtype, "batch": B,
-                       "compile_s": comp, "us_per_call": dt * 1e6, "arm_evals_per_s": B / dt}
+                       "compile_s": comp, "us_per_call": dt * 1e6, "arm_evals_per_s": B / dt,
+                       "us_in_loop": dt_loop / n * 1e6}
                 rows.append(row)
                 save()
                 log(f"controller {name:14s} {dtype}  B={B:6d}  {B / dt / 1e6:8.3f} M arm-evals/s  "
-                    f"{dt * 1e3:8.3f} ms/call  compile {comp:5.1f} s")
+                    f"{dt * 1e3:8.3f} ms/call  {dt_loop / n * 1e3:8.3f} ms/eval in a loop  compile {comp:5.1f} s")
     jax.config.update("jax_enable_x64", False)
     return rows
 
@@ -223,13 +271,15 @@ def table(result) -> str:
     ref = {r["controller"]: r for r in (result.get("robosuite") or {}).get("rows", [])}
     lines = [f"Device: {result['device']['device']} ({result['device']['platform']}), jax "
              f"{result['device']['jax']}, {result['date']}", "",
-             "| controller alone | dtype | B | arm-evals/s | µs per call | × robosuite per arm | compile s |",
-             "|---|---|---|---|---|---|---|"]
+             "| controller alone | dtype | B | arm-evals/s | µs per call | µs per eval in a loop | "
+             "× robosuite per arm | compile s |",
+             "|---|---|---|---|---|---|---|---|"]
     for r in result["controller"]:
         rs = ref.get(r["controller"])
         ratio = _ratio(r['arm_evals_per_s'] * rs['run_controller_us'] * 1e-6) if rs else "–"
+        loop = f"{r['us_in_loop']:,.1f}" if "us_in_loop" in r else "–"
         lines.append(f"| {r['controller']} | {r['dtype']} | {r['batch']} | {r['arm_evals_per_s']:,.0f} | "
-                     f"{r['us_per_call']:,.1f} | {ratio} | {r['compile_s']:.1f} |")
+                     f"{r['us_per_call']:,.1f} | {loop} | {ratio} | {r['compile_s']:.1f} |")
     lines += ["", "| closed loop (OSC_POSE + GRIP) | B | substeps/s | policy steps/s | physics only substeps/s | "
               "controller share | × robosuite env.step | compile s |", "|---|---|---|---|---|---|---|---|"]
     rs = ref.get("OSC_POSE")
