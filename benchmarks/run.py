@@ -350,12 +350,20 @@ def main():
                    help="take the robosuite rows from an earlier result (e.g. the CPU run, on a GPU machine "
                         "without robosuite); the table says where they came from")
     p.add_argument("--skip", nargs="*", default=[], choices=["controller", "loop", "robosuite"])
+    p.add_argument("--matmul-precision", default=None, choices=["default", "high", "highest"],
+                   help="jax_default_matmul_precision for the whole run (on NVIDIA GPUs the default float32 "
+                        "matmul may be TF32; 'highest' is full float32)")
     p.add_argument("--out", default=os.path.join(HERE, "results"))
     p.add_argument("--tag", default=None, help="file name stem (default: platform)")
     args = p.parse_args()
 
     sys.path.insert(0, REPO)
     import mjx_ctrl  # noqa: F401  (sets the XLA:CPU flag before jax starts, on new jax)
+
+    if args.matmul_precision:
+        import jax
+
+        jax.config.update("jax_default_matmul_precision", args.matmul_precision)
 
     batches = args.batch or ([1, 64, 256] if args.quick else [1, 64, 256, 1024, 4096, 16384])
     loop_batches = args.loop_batch or ([64] if args.quick else [1024, 4096])
@@ -365,6 +373,7 @@ def main():
 
     argv = [os.path.join(*a.split(os.sep)[-3:]) if os.sep in a else a for a in sys.argv[1:]]  # no local paths
     result = {"device": _device(), "date": time.strftime("%Y-%m-%d"), "argv": argv,
+              "matmul_precision": args.matmul_precision or "default",
               "controller": [], "loop": [], "robosuite": None}
     log(f"# mjx_ctrl benchmarks on {result['device']['device']} ({result['device']['platform']}), "
         f"jax {result['device']['jax']}")
