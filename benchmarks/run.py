@@ -12,7 +12,8 @@ Sections:
   (what it costs inside ``lax.scan``, as in the substep loop).
 * **loop**: one jitted 20 Hz policy step (goal on substep 0, 25 controlled substeps of 2 ms in
   ``lax.scan``, the split MJX step), vmapped over B worlds: substeps/s and policy steps/s, with the
-  controller and with the same physics under constant ctrl (the controller's share of the substep),
+  controller and with the same substeps replaying the controlled run's ctrl (the same trajectory, so
+  the same constraint-solver work; the difference is the controllers' share of the substep),
   for the bare arm and the arm + gripper + cube scene.
 * **compile**: seconds to compile each of those functions (cold, no persistent cache).
 * **robosuite**: robosuite 1.5.1's own ``run_controller`` µs per call and ``env.step`` rate (Lift,
@@ -216,18 +217,29 @@ def bench_loop(batches, scenes, substeps, log, policy_steps=1, rounds=3, save=la
 
             ctrl_step = jax.jit(jax.vmap(lambda d, s, a: sim.policy_step(m, d, stack, s, a, substeps)))
 
-            def physics_only(d):
-                def body(d_, _):
-                    return sim.prepare(m, sim.finish(m, d_)), None
+            def record(d, s, a):  # the controlled policy step's ctrl at every substep
+                d, s = sim.policy_step(m, d, stack, s, a, 0)  # set_goal only
 
-                return jax.lax.scan(body, d, None, length=substeps)[0]
+                def body(carry, _):
+                    d_, s_ = sim.substep(m, carry[0], stack, carry[1])
+                    return (d_, s_), d_.ctrl
 
+                return jax.lax.scan(body, (d, s), None, length=substeps)[1]
+
+            def physics_only(d, ctrls):  # the same substeps with those ctrl replayed: same trajectory,
+                def body(d_, u):          # so the same constraint-solver work, without the controllers
+                    return sim.prepare(m, sim.finish(m, d_.replace(ctrl=u))), None
+
+                return jax.lax.scan(body, d, ctrls)[0]
+
+            ctrls = jax.jit(jax.vmap(record))(d, st, acts)
             phys_step = jax.jit(jax.vmap(physics_only))
             # Compile both, then time them in alternation and keep each one's best round: on a shared or
             # frequency-scaling machine this keeps the overhead fraction from comparing different moments.
             f1, c1 = _compile(ctrl_step, d, st, acts)
-            f0, c0 = _compile(phys_step, d)
-            t1, t0 = _alternate([lambda: f1(d, st, acts), lambda: f0(d)], rounds=rounds, calls=policy_steps)
+            f0, c0 = _compile(phys_step, d, ctrls)
+            t1, t0 = _alternate([lambda: f1(d, st, acts), lambda: f0(d, ctrls)], rounds=rounds,
+                                calls=policy_steps)
             row = {"section": "loop", "scene": scene, "batch": B, "substeps": substeps,
                    "compile_s": c1, "compile_physics_only_s": c0,
                    "substeps_per_s": B * substeps / t1, "policy_steps_per_s": B / t1,
