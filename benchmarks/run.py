@@ -383,7 +383,10 @@ def main():
     def log(msg):
         print(msg, flush=True)
 
-    argv = [os.path.join(*a.split(os.sep)[-3:]) if os.sep in a else a for a in sys.argv[1:]]  # no local paths
+    hidden = {"--out": "<out>", "--robosuite-python": "<robosuite python>"}  # no local paths in the JSON
+    raw = sys.argv[1:]
+    argv = [hidden.get(prev) or (os.path.join(*a.split(os.sep)[-3:]) if os.sep in a else a)
+            for prev, a in zip([None] + raw[:-1], raw)]
     result = {"device": _device(), "date": time.strftime("%Y-%m-%d"), "argv": argv,
               "matmul_precision": args.matmul_precision or "default",
               "controller": [], "loop": [], "robosuite": None}
