@@ -189,7 +189,7 @@ def _dense_m(m: mjx.Model, d: mjx.Data) -> jnp.ndarray:
     return M
 
 
-def _pick(x: jnp.ndarray, idx: tuple[int, ...], axis: int = 0) -> jnp.ndarray:
+def pick(x: jnp.ndarray, idx: tuple[int, ...], axis: int = 0) -> jnp.ndarray:
     """``x`` at the static indices ``idx`` along ``axis``: a slice when they are consecutive (the usual
     case: an arm's dofs are contiguous), else a gather (slower on CPU under vmap)."""
     i0 = idx[0]
@@ -212,15 +212,15 @@ def read(arm: Arm, m: mjx.Model, d: mjx.Data) -> ArmState:
     do not pay for Jacobians.
     """
     dof = arm.dof_idx
-    q = _pick(d.qpos, arm.qpos_idx)
-    qd = _pick(d.qvel, dof)
-    M = _pick(_pick(_dense_m(m, d), dof, 0), dof, 1)
-    bias = _pick(d.qfrc_bias, dof)
+    q = pick(d.qpos, arm.qpos_idx)
+    qd = pick(d.qvel, dof)
+    M = pick(pick(_dense_m(m, d), dof, 0), dof, 1)
+    bias = pick(d.qfrc_bias, dof)
     if arm.site_id >= 0:
         jp, jr = site_jacobian(m, d, arm.site_id, arm.site_body)
         pos, rot = d.site_xpos[arm.site_id], d.site_xmat[arm.site_id].reshape(3, 3)
         vel, omega = linalg.mv(jp, d.qvel), linalg.mv(jr, d.qvel)
-        J_pos, J_ori = _pick(jp, dof, 1), _pick(jr, dof, 1)
+        J_pos, J_ori = pick(jp, dof, 1), pick(jr, dof, 1)
     else:
         z3 = jnp.zeros(3, d.qpos.dtype)
         pos, rot, vel, omega = z3, jnp.eye(3, dtype=d.qpos.dtype), z3, z3

@@ -174,7 +174,7 @@ class Controller:
 
     def torque_compensation(self, m, d) -> jnp.ndarray:
         """``qfrc_bias`` of the arm dofs (gravity + Coriolis), read live: (n,) N·m."""
-        return d.qfrc_bias[np.asarray(self.arm.dof_idx)]
+        return arm_lib.pick(d.qfrc_bias, self.arm.dof_idx)
 
     def _compensation(self, a: arm_lib.ArmState) -> jnp.ndarray:
         return a.bias if self.use_torque_compensation else jnp.zeros_like(a.bias)
