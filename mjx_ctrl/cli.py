@@ -155,6 +155,15 @@ def _compile_cache(args) -> None:
         mjx_ctrl.enable_compilation_cache(args.cache_dir)
 
 
+def _env_overrides(args):
+    kw = {}
+    if args.substeps:
+        kw["substeps"] = args.substeps
+    if args.reward is not None:
+        kw["reward"] = args.reward
+    return kw or None
+
+
 def _train(args) -> int:
     if args.fast_compile:
         _fast_compile()
@@ -166,10 +175,13 @@ def _train(args) -> int:
     from mjx_ctrl import train
 
     name = args.preset or args.task
+    if args.reward is not None and args.task != "pick_cube":
+        print("--reward: only the pick_cube task has a reward choice", file=sys.stderr)
+        return 2
     cfg = train.build_config(
         name, controller=args.controller, impedance=args.impedance, robot=args.robot, num_envs=args.num_envs,
         num_timesteps=args.timesteps, num_evals=args.num_evals, seed=args.seed, randomize=args.randomize,
-        env_overrides={"substeps": args.substeps} if args.substeps else None, devices=args.devices,
+        env_overrides=_env_overrides(args), devices=args.devices,
     )
     if cfg["task"] != args.task:
         print(f"preset {name!r} is a {cfg['task']} preset, not {args.task}", file=sys.stderr)
@@ -236,6 +248,8 @@ def main(argv=None) -> int:
     tr.add_argument("--timesteps", type=int, default=None, help="env steps")
     tr.add_argument("--num-evals", type=int, default=None)
     tr.add_argument("--substeps", type=int, default=None, help="physics substeps per env step")
+    tr.add_argument("--reward", default=None, choices=("robosuite", "dense"),
+                    help="pick_cube only: robosuite's staged Lift reward (default) or with a lifting stage")
     tr.add_argument("--seed", type=int, default=0)
     tr.add_argument("--devices", type=int, default=None, metavar="N",
                     help="train on the first N local devices (default: all; num_envs must be a multiple of N)")

@@ -274,6 +274,33 @@ def test_pick_cube_reset_step():
     np.testing.assert_allclose(s.pipeline_state.ctrl[1].current, [-0.4, 0.4], atol=1e-6)  # 2 closing steps
 
 
+def test_pick_cube_rewards_robosuite_and_dense():
+    from mjx_ctrl.envs.pick_cube import lift_reward
+
+    h0 = models.CUBE_HALF_SIZE  # resting cube centre height above the table (m)
+    heights = h0 + 0.001 * (np.arange(30) + 0.5)  # 0.5 mm .. 29.5 mm of rise, never at the 20 mm threshold
+    rs = lambda kind, grasp, reach=0.01: np.array([float(lift_reward(reach, grasp, z, kind, None)) for z in heights])
+    reach = 1 - np.tanh(10 * 0.01)
+    lifted = heights > 0.04
+    # robosuite: reaching (+ 0.25 while grasping) until lifted, then 2.25; no height gradient before that
+    np.testing.assert_allclose(rs("robosuite", False), np.where(lifted, 2.25, reach), rtol=1e-6)
+    np.testing.assert_allclose(rs("robosuite", True), np.where(lifted, 2.25, reach + 0.25), rtol=1e-6)
+    # dense: the same without a grasp; while grasping, rises linearly with the cube to 2.25 at the success
+    # height (reaching ~1 there), no jump at success
+    np.testing.assert_allclose(rs("dense", False), rs("robosuite", False), rtol=1e-6)
+    dense = rs("dense", True)
+    below = ~lifted
+    np.testing.assert_allclose(dense[below], reach + 0.25 + (heights[below] - h0) / (0.04 - h0), rtol=1e-5)
+    assert np.all(np.diff(dense) >= -1e-6) and np.all(dense[lifted] == 2.25)
+    assert abs(float(lift_reward(0.0, True, 0.04, "dense", None)) - 2.25) < 1e-5
+    # reward_scale normalises both; a wrong kind is named
+    assert float(lift_reward(0.0, True, 0.05, "dense")) == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="reward"):
+        lift_reward(0.0, True, 0.05, "sparse")
+    with pytest.raises(ValueError, match="reward"):
+        envs.PickCube(reward="shaped")
+
+
 # -- jax >= 0.10 shim for brax's ppo.train --------------------------------------------------------------
 def _shim_check(devices):
     tree = {"a": jnp.arange(6.0).reshape(2, 3), "b": (jnp.int32(3), np.ones(4, np.float32))}

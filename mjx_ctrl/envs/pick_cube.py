@@ -22,6 +22,12 @@ Reward: robosuite ``Lift.reward`` with ``reward_shaping=True``, staged::
     reward  *= reward_scale / 2.25                               (robosuite's normalisation; reward_scale=1
                                                                   -> rewards in [0, 1]; None: unnormalised)
 
+``reward="dense"`` (mjx_ctrl's, not robosuite's) adds the one gradient robosuite's staging lacks, from a
+grasp to a lift: while grasping, ``lifting = clip(rise / rise_success, 0, 1)``, with ``rise`` the cube's
+height above its resting height and ``rise_success`` the rise at which it counts as lifted (0.02 m for the
+0.02 m half-size cube), so ``reward = reaching + grasping + lifting`` below the success height and 2.25
+(continuous) above it. Success, ``done`` and the metrics are the same for both rewards.
+
 Observation: arm joint pos/vel (7 + 7), finger pos/vel (2 + 2), the gripper command (1), EE position (3),
 EE rotation (its first two columns, the (3, 2) block flattened row by row: 6), cube position (3), cube
 quaternion (4, w x y z), cube - EE (3): 38 numbers; positions in m, world frame.
@@ -44,6 +50,23 @@ from mjx_ctrl.envs import base
 
 EPISODE_LENGTH = 200
 LIFT_HEIGHT = 0.04  # robosuite: cube_height > table_height + 0.04
+REWARDS = ("robosuite", "dense")
+
+
+def lift_reward(reach_dist, grasp, cube_height, kind: str = "robosuite", reward_scale: Optional[float] = 1.0,
+                half_size: float = models.CUBE_HALF_SIZE):
+    """The staged reward of the module docstring from the EE-cube distance (m), the grasp flag and the
+    cube centre's height above the table top (m); ``kind`` "robosuite" or "dense"."""
+    reaching = 1.0 - jnp.tanh(10.0 * reach_dist)
+    held = jnp.asarray(grasp).astype(reaching.dtype)
+    shaped = reaching + 0.25 * held
+    if kind == "dense":
+        rise_success = LIFT_HEIGHT - half_size
+        shaped = shaped + held * jnp.clip((cube_height - half_size) / rise_success, 0.0, 1.0)
+    elif kind != "robosuite":
+        raise ValueError(f"pick_cube: reward must be one of {REWARDS}, got {kind!r}")
+    reward = jnp.where(cube_height > LIFT_HEIGHT, 2.25, shaped)
+    return reward if reward_scale is None else reward * (reward_scale / 2.25)
 
 
 def _geom_id(mj: mujoco.MjModel, name: str) -> int:
@@ -63,6 +86,7 @@ class PickCube(base.ControlledEnv):
       cube_xy_range: half width (m) of the cube's initial (x, y) square around the table centre.
       init_noise: uniform arm joint noise at reset (rad).
       reward_scale: robosuite's ``reward_scale`` (rewards scaled by ``reward_scale / 2.25``); None: raw.
+      reward: ``"robosuite"`` (Lift's staged reward) or ``"dense"`` (plus a lifting stage; module docstring).
       substeps: physics substeps (2 ms) per env step (default 25: 20 Hz).
     """
 
@@ -74,8 +98,11 @@ class PickCube(base.ControlledEnv):
         cube_xy_range: float = 0.03,
         init_noise: float = 0.02,
         reward_scale: Optional[float] = 1.0,
+        reward: str = "robosuite",
         substeps: int = 25,
     ):
+        if reward not in REWARDS:
+            raise ValueError(f"pick_cube: reward must be one of {REWARDS}, got {reward!r}")
         mj = models.panda_cube()
         kw = dict(controller_kwargs or {})
         if impedance is not None:
@@ -88,6 +115,7 @@ class PickCube(base.ControlledEnv):
         self.cube_xy_range = float(cube_xy_range)
         self.init_noise = float(init_noise)
         self.reward_scale = None if reward_scale is None else float(reward_scale)
+        self.reward_kind = reward
         self.table_height = float(models.TABLE_HEIGHT)
         jid = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_JOINT, models.CUBE_JOINT)
         if jid < 0:
@@ -166,11 +194,7 @@ class PickCube(base.ControlledEnv):
         d = new.data
         _, cube, reach_dist, lifted = self._quantities(new)
         grasp = self.grasping(d)
-        reaching = 1.0 - jnp.tanh(10.0 * reach_dist)
-        shaped = reaching + 0.25 * grasp.astype(reaching.dtype)
-        reward = jnp.where(lifted, 2.25, shaped)
-        if self.reward_scale is not None:
-            reward = reward * (self.reward_scale / 2.25)
+        reward = lift_reward(reach_dist, grasp, cube[2] - self.table_height, self.reward_kind, self.reward_scale)
         done = (cube[2] < self.table_height - 0.05).astype(reward.dtype)
         return reward, done, {
             "success": lifted.astype(reward.dtype),
