@@ -175,19 +175,29 @@ def _train(args) -> int:
     from mjx_ctrl import train
 
     name = args.preset or args.task
+    env_overrides = _env_overrides(args)
+    if args.resume:  # the previous run's env settings, unless given again here
+        prev = train.read_config(args.resume)
+        if prev.get("task") != args.task:
+            print(f"--resume: {args.resume} is a {prev.get('task')} run, not {args.task}", file=sys.stderr)
+            return 2
+        name = args.preset or prev.get("preset", name)
+        given = {k: v for k, v in (("controller", args.controller), ("impedance", args.impedance),
+                                   ("robot", args.robot)) if v is not None}
+        env_overrides = {**prev["env"], **given, **(env_overrides or {})}  # a difference: train names it
     if args.reward is not None and args.task != "pick_cube":
         print("--reward: only the pick_cube task has a reward choice", file=sys.stderr)
         return 2
     cfg = train.build_config(
         name, controller=args.controller, impedance=args.impedance, robot=args.robot, num_envs=args.num_envs,
         num_timesteps=args.timesteps, num_evals=args.num_evals, seed=args.seed, randomize=args.randomize,
-        env_overrides=_env_overrides(args), devices=args.devices,
+        env_overrides=env_overrides, devices=args.devices,
     )
     if cfg["task"] != args.task:
         print(f"preset {name!r} is a {cfg['task']} preset, not {args.task}", file=sys.stderr)
         return 2
     limit = args.time_limit * 60.0 if args.time_limit else None
-    result = train.train(name, args.out, config=cfg, video=not args.no_video, time_limit_s=limit)
+    result = train.train(name, args.out, config=cfg, video=not args.no_video, time_limit_s=limit, resume=args.resume)
     final = result.history[-1] if result.history else {}
     print(f"done in {result.train_time:.1f} s: return {final.get('eval/episode_reward', float('nan')):.3f}, "
           f"success rate {final.get('eval/episode_solved', float('nan')):.1%}; saved to {args.out}")
@@ -255,6 +265,8 @@ def main(argv=None) -> int:
                     help="train on the first N local devices (default: all; num_envs must be a multiple of N)")
     tr.add_argument("--randomize", action="store_true", help="domain randomization (masses, damping, kp)")
     tr.add_argument("--out", required=True, help="run directory")
+    tr.add_argument("--resume", default=None, metavar="DIR",
+                    help="continue from a saved run's params (its env settings; --timesteps counts new steps)")
     tr.add_argument("--no-video", action="store_true")
     tr.add_argument("--time-limit", type=float, default=None, metavar="MIN",
                     help="stop at the first eval after MIN minutes and keep that policy")

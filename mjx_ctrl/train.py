@@ -249,6 +249,7 @@ def train(
     progress: Optional[Callable[[int, Dict[str, float]], None]] = "print",
     video: bool = True,
     time_limit_s: Optional[float] = None,
+    resume: Optional[str] = None,
     **config_kwargs,
 ) -> TrainResult:
     """Trains PPO on a task preset (``"reach"``, ``"reach_tiny"``, ``"pick_cube"``).
@@ -269,19 +270,30 @@ def train(
     With ``out_dir`` the latest params, config and metrics are also written after every eval, so a run
     that is killed keeps its last evaluated policy. ``time_limit_s``: stop at the first eval after this
     many seconds (wall clock, compilation included) and return that eval's policy (``notes`` says so).
+
+    ``resume``: a run directory to continue from: PPO starts from its params (normaliser, policy, value),
+    and the eval history continues its steps and wall clock (``config["resumed_from"]``). Its task, env,
+    network, episode length and observation normalisation must equal this run's (ValueError naming the
+    field); the other PPO settings (``num_envs``, ``num_timesteps``, ...) may differ, e.g. a CPU run
+    continued on a GPU with more envs. ``num_timesteps`` counts the new steps only.
     """
     from brax.training.agents.ppo import train as ppo
 
     cfg = config if config is not None else build_config(task_or_preset, **config_kwargs)
     devices = local_devices(cfg.get("devices"))
     check_devices(cfg, len(devices))
+    restore, step0, time0, history = None, 0, 0.0, []
+    if resume is not None:
+        cfg = dict(cfg)
+        restore, prev_history, cfg["resumed_from"] = _resume_state(resume, cfg)
+        step0, time0 = cfg["resumed_from"]["steps"], cfg["resumed_from"]["time_s"]
+        history = list(prev_history)
     env = make_env(cfg["task"], **cfg["env"])
     ppo_kw = dict(cfg["ppo"])
     num_eval_envs = int(ppo_kw.pop("num_eval_envs", 128))
     randomization_fn = envs.make_randomization_fn() if cfg.get("randomize") else None
     t0 = time.time()
-    history: List[Dict[str, Any]] = []
-    shower = _printer(t0) if progress == "print" else progress
+    shower = _printer(t0 - time0) if progress == "print" else progress
     evaluator: Dict[str, Any] = {}
     eval_key = [jax.random.PRNGKey(int(ppo_kw.get("seed", 0)) + 12345)]
 
@@ -293,31 +305,34 @@ def train(
                                              devices=devices)
         eval_key[0], k = jax.random.split(eval_key[0])
         stats = evaluator["fn"](_strong(params), k)
-        history.append({"step": int(step), "time": time.time() - t0,
-                        **{f"eval/{k_}": v for k_, v in _eval_metrics(stats).items()}})
+        entry = {"step": step0 + int(step), "time": time0 + time.time() - t0,
+                 **{f"eval/{k_}": v for k_, v in _eval_metrics(stats).items()}}
+        if step > 0 or not resume:  # a resumed run's step 0 is the previous run's last eval
+            history.append(entry)
         if step == 0 and shower is not None:  # later entries are shown with their training metrics
-            shower(0, history[-1])
+            shower(step0, entry)
         latest.update(make_policy=make_policy, params=params, step=int(step))
         if out_dir is not None:
             _save_checkpoint(out_dir, cfg, params, history)
         if time_limit_s is not None and step > 0 and time.time() - t0 > time_limit_s:
             if shower is not None:
-                shower(int(step), history[-1])
+                shower(step0 + int(step), history[-1])
             raise _TimeUp()
 
     def progress_fn(step, metrics):  # right after policy_params_fn for the same step (run_evals=False)
-        entry = history[-1] if history and history[-1]["step"] == int(step) else None
+        entry = history[-1] if step > 0 and history and history[-1]["step"] == step0 + int(step) else None
         if entry is None:
             return
         entry.update({k: v for k, v in _scalar_metrics(metrics).items() if not k.startswith("eval/")})
         if shower is not None:
-            shower(int(step), entry)
+            shower(step0 + int(step), entry)
 
     if progress == "print":
         print(f"training {cfg['preset']}: {type(env).__name__}, controller {env.arm_controller.name}"
               f" ({getattr(env.arm_controller, 'impedance_mode', 'fixed')}), action {env.action_size}, "
               f"obs {env.observation_size}, {env.substeps} substeps/step, {ppo_kw['num_envs']} envs, "
-              f"{ppo_kw['num_timesteps']:,} steps, {len(devices)} device(s) {devices}", flush=True)
+              f"{ppo_kw['num_timesteps']:,} steps, {len(devices)} device(s) {devices}"
+              + (f", resuming at step {step0:,}" if resume else ""), flush=True)
     notes = []
     try:
         make_policy, params, _ = ppo.train(
@@ -331,6 +346,7 @@ def train(
             run_evals=False,
             num_eval_envs=1,
             max_devices_per_host=len(devices),  # brax pmaps over jax.local_devices()[:len(devices)]
+            restore_params=restore,
             **ppo_kw,
         )
     except _TimeUp:
@@ -344,6 +360,36 @@ def train(
     if out_dir is not None:
         save_run(result, out_dir, video=video)
     return result
+
+
+_RESUME_FIELDS = ("task", "env", "network", "episode_length")
+
+
+def _resume_state(run_dir: str, cfg: Dict[str, Any]):
+    """(params, eval history, ``resumed_from``) of the run at ``run_dir``, checked against ``cfg``."""
+    from brax.io import model as brax_model
+
+    paths = {n: os.path.join(run_dir, n) for n in ("config.json", "params.pkl", "metrics.json")}
+    for name, path in paths.items():
+        if not os.path.isfile(path):
+            raise ValueError(f"resume: {run_dir!r} has no {name} (not a run directory of mjx_ctrl.train)")
+    with open(paths["config.json"]) as f:
+        prev = json.load(f)
+    with open(paths["metrics.json"]) as f:
+        history = json.load(f)
+    for field in _RESUME_FIELDS:
+        if prev.get(field) != cfg.get(field):
+            raise ValueError(f"resume: config field {field!r} differs: {prev.get(field)!r} in {run_dir!r}, "
+                             f"{cfg.get(field)!r} here")
+    norm = lambda c: bool(c.get("ppo", {}).get("normalize_observations"))  # noqa: E731
+    if norm(prev) != norm(cfg):
+        raise ValueError(f"resume: config field 'ppo.normalize_observations' differs: {norm(prev)} in "
+                         f"{run_dir!r}, {norm(cfg)} here")
+    params = brax_model.load_params(paths["params.pkl"])
+    last = history[-1] if history else {"step": 0, "time": 0.0}
+    info = {"run": os.path.basename(os.path.normpath(run_dir)), "steps": int(last["step"]),
+            "time_s": float(last["time"])}
+    return params, history, info
 
 
 def _eval_metrics(stats: Dict[str, float]) -> Dict[str, float]:
@@ -422,6 +468,15 @@ def plot_curve(history: List[Dict[str, Any]], path: str, title: str = "") -> str
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def read_config(run_dir: str) -> Dict[str, Any]:
+    """The ``config.json`` of a saved run (ValueError naming ``run_dir`` if it has none)."""
+    path = os.path.join(run_dir, "config.json")
+    if not os.path.isfile(path):
+        raise ValueError(f"{run_dir!r} has no config.json (not a run directory of mjx_ctrl.train)")
+    with open(path) as f:
+        return json.load(f)
 
 
 def load_run(run_dir: str):

@@ -371,3 +371,24 @@ def test_tiny_ppo_reach_learns(tmp_path):
     stats = json.loads(r.stdout.strip().splitlines()[-1])
     assert stats["episodes"] == 64 and stats["return_mean"] > first["eval/episode_reward"] + 10.0, (stats, first)
     assert stats["success_rate"] > 0.4, stats
+    # resume: the saved params continue training (one 20k-step chunk, the same compiled epoch as above)
+    out2 = tmp_path / "resumed"
+    r = subprocess.run([sys.executable, "-m", "mjx_ctrl.cli", "train", "reach", "--resume", str(out), "--out",
+                        str(out2), "--timesteps", "20000", "--num-evals", "2", "--fast-compile", "--no-video",
+                        "--cache-dir", cache], cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    hist2 = json.loads((out2 / "metrics.json").read_text())
+    cfg2 = json.loads((out2 / "config.json").read_text())
+    assert hist2[: len(hist)] == hist and len(hist2) == len(hist) + 1
+    assert cfg2["resumed_from"] == {"run": "run", "steps": last["step"], "time_s": last["time"]}
+    assert cfg2["preset"] == "reach_tiny" and cfg2["env"] == json.loads((out / "config.json").read_text())["env"]
+    new = hist2[-1]
+    assert new["step"] == last["step"] + 20480 and new["time"] > last["time"]
+    # a fresh policy is at ~0 % success after 20k steps (the run above: 0 % at step 0); the resumed one is not
+    assert new["eval/episode_solved"] > 0.4, new
+    from mjx_ctrl import train
+
+    with pytest.raises(ValueError, match="'env' differs"):
+        train.train("reach_tiny", resume=str(out), env_overrides={"substeps": 5})
+    with pytest.raises(ValueError, match="no config.json"):
+        train.train("reach_tiny", resume=str(tmp_path / "nothing"))
