@@ -164,6 +164,35 @@ def _env_overrides(args):
     return kw or None
 
 
+def _train_config(args, train):
+    """The run config of ``mjx-ctrl train`` (None after printing why the arguments do not fit)."""
+    name = args.preset or args.task
+    env_overrides = _env_overrides(args)
+    if args.resume:  # the previous run's env settings, unless given again here
+        prev = train.read_config(args.resume)
+        if prev.get("task") != args.task:
+            print(f"--resume: {args.resume} is a {prev.get('task')} run, not {args.task}", file=sys.stderr)
+            return None
+        name = args.preset or prev.get("preset", name)
+        given = {k: v for k, v in (("controller", args.controller), ("impedance", args.impedance),
+                                   ("robot", args.robot)) if v is not None}
+        env_overrides = {**prev["env"], **given, **(env_overrides or {})}  # a difference: train names it
+    if args.reward is not None and args.task != "pick_cube":
+        print("--reward: only the pick_cube task has a reward choice", file=sys.stderr)
+        return None
+    cfg = train.build_config(
+        name, controller=args.controller, impedance=args.impedance, robot=args.robot, num_envs=args.num_envs,
+        num_timesteps=args.timesteps, num_evals=args.num_evals, seed=args.seed, randomize=args.randomize,
+        env_overrides=env_overrides, devices=args.devices,
+    )
+    if cfg["task"] != args.task:
+        print(f"preset {name!r} is a {cfg['task']} preset, not {args.task}", file=sys.stderr)
+        return None
+    if args.resume:
+        train.check_resume(args.resume, cfg)
+    return cfg
+
+
 def _train(args) -> int:
     if args.fast_compile:
         _fast_compile()
@@ -174,30 +203,15 @@ def _train(args) -> int:
         jax.config.update("jax_enable_x64", True)
     from mjx_ctrl import train
 
-    name = args.preset or args.task
-    env_overrides = _env_overrides(args)
-    if args.resume:  # the previous run's env settings, unless given again here
-        prev = train.read_config(args.resume)
-        if prev.get("task") != args.task:
-            print(f"--resume: {args.resume} is a {prev.get('task')} run, not {args.task}", file=sys.stderr)
-            return 2
-        name = args.preset or prev.get("preset", name)
-        given = {k: v for k, v in (("controller", args.controller), ("impedance", args.impedance),
-                                   ("robot", args.robot)) if v is not None}
-        env_overrides = {**prev["env"], **given, **(env_overrides or {})}  # a difference: train names it
-    if args.reward is not None and args.task != "pick_cube":
-        print("--reward: only the pick_cube task has a reward choice", file=sys.stderr)
+    try:  # settings that do not fit: one line naming the field, no traceback
+        cfg = _train_config(args, train)
+    except ValueError as e:
+        print(f"mjx-ctrl train: {e}", file=sys.stderr)
         return 2
-    cfg = train.build_config(
-        name, controller=args.controller, impedance=args.impedance, robot=args.robot, num_envs=args.num_envs,
-        num_timesteps=args.timesteps, num_evals=args.num_evals, seed=args.seed, randomize=args.randomize,
-        env_overrides=env_overrides, devices=args.devices,
-    )
-    if cfg["task"] != args.task:
-        print(f"preset {name!r} is a {cfg['task']} preset, not {args.task}", file=sys.stderr)
+    if cfg is None:
         return 2
     limit = args.time_limit * 60.0 if args.time_limit else None
-    result = train.train(name, args.out, config=cfg, video=not args.no_video, time_limit_s=limit, resume=args.resume)
+    result = train.train(cfg["preset"], args.out, config=cfg, video=not args.no_video, time_limit_s=limit, resume=args.resume)
     final = result.history[-1] if result.history else {}
     print(f"done in {result.train_time:.1f} s: return {final.get('eval/episode_reward', float('nan')):.3f}, "
           f"success rate {final.get('eval/episode_solved', float('nan')):.1%}; saved to {args.out}")

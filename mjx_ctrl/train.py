@@ -365,18 +365,14 @@ def train(
 _RESUME_FIELDS = ("task", "env", "network", "episode_length")
 
 
-def _resume_state(run_dir: str, cfg: Dict[str, Any]):
-    """(params, eval history, ``resumed_from``) of the run at ``run_dir``, checked against ``cfg``."""
-    from brax.io import model as brax_model
-
-    paths = {n: os.path.join(run_dir, n) for n in ("config.json", "params.pkl", "metrics.json")}
-    for name, path in paths.items():
-        if not os.path.isfile(path):
+def check_resume(run_dir: str, cfg: Dict[str, Any]) -> Dict[str, Any]:
+    """The config of the run at ``run_dir`` after checking it can be resumed under ``cfg``: the files are
+    there and task, env, network, episode length and observation normalisation agree (else ValueError
+    naming the field)."""
+    for name in ("config.json", "params.pkl", "metrics.json"):
+        if not os.path.isfile(os.path.join(run_dir, name)):
             raise ValueError(f"resume: {run_dir!r} has no {name} (not a run directory of mjx_ctrl.train)")
-    with open(paths["config.json"]) as f:
-        prev = json.load(f)
-    with open(paths["metrics.json"]) as f:
-        history = json.load(f)
+    prev = read_config(run_dir)
     for field in _RESUME_FIELDS:
         if prev.get(field) != cfg.get(field):
             raise ValueError(f"resume: config field {field!r} differs: {prev.get(field)!r} in {run_dir!r}, "
@@ -385,7 +381,17 @@ def _resume_state(run_dir: str, cfg: Dict[str, Any]):
     if norm(prev) != norm(cfg):
         raise ValueError(f"resume: config field 'ppo.normalize_observations' differs: {norm(prev)} in "
                          f"{run_dir!r}, {norm(cfg)} here")
-    params = brax_model.load_params(paths["params.pkl"])
+    return prev
+
+
+def _resume_state(run_dir: str, cfg: Dict[str, Any]):
+    """(params, eval history, ``resumed_from``) of the run at ``run_dir``, checked against ``cfg``."""
+    from brax.io import model as brax_model
+
+    check_resume(run_dir, cfg)
+    with open(os.path.join(run_dir, "metrics.json")) as f:
+        history = json.load(f)
+    params = brax_model.load_params(os.path.join(run_dir, "params.pkl"))
     last = history[-1] if history else {"step": 0, "time": 0.0}
     info = {"run": os.path.basename(os.path.normpath(run_dir)), "steps": int(last["step"]),
             "time_s": float(last["time"])}

@@ -392,3 +392,6 @@ def test_tiny_ppo_reach_learns(tmp_path):
         train.train("reach_tiny", resume=str(out), env_overrides={"substeps": 5})
     with pytest.raises(ValueError, match="no config.json"):
         train.train("reach_tiny", resume=str(tmp_path / "nothing"))
+    r = subprocess.run([sys.executable, "-m", "mjx_ctrl.cli", "train", "reach", "--resume", str(out), "--substeps",
+                        "5", "--out", str(tmp_path / "bad")], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "'env' differs" in r.stderr and "Traceback" not in r.stderr, r.stderr[-2000:]
