@@ -384,7 +384,8 @@ def test_tiny_ppo_reach_learns(tmp_path):
     assert cfg2["preset"] == "reach_tiny" and cfg2["env"] == json.loads((out / "config.json").read_text())["env"]
     new = hist2[-1]
     assert new["step"] == last["step"] + 20480 and new["time"] > last["time"]
-    # a fresh policy is at ~0 % success after 20k steps (the run above: 0 % at step 0); the resumed one is not
+    # the chunk starts from the saved policy, not a fresh one (the run above: 0 % at step 0 and a return of
+    # -5.6 -> 0.7 over its first chunk, as measured in the docstring)
     assert new["eval/episode_solved"] > 0.4, new
     from mjx_ctrl import train
 
