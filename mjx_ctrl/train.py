@@ -369,10 +369,10 @@ def check_resume(run_dir: str, cfg: Dict[str, Any]) -> Dict[str, Any]:
     """The config of the run at ``run_dir`` after checking it can be resumed under ``cfg``: the files are
     there and task, env, network, episode length and observation normalisation agree (else ValueError
     naming the field)."""
-    for name in ("config.json", "params.pkl", "metrics.json"):
+    prev = read_config(run_dir)
+    for name in ("params.pkl", "metrics.json"):
         if not os.path.isfile(os.path.join(run_dir, name)):
             raise ValueError(f"resume: {run_dir!r} has no {name} (not a run directory of mjx_ctrl.train)")
-    prev = read_config(run_dir)
     for field in _RESUME_FIELDS:
         if prev.get(field) != cfg.get(field):
             raise ValueError(f"resume: config field {field!r} differs: {prev.get(field)!r} in {run_dir!r}, "
@@ -491,8 +491,7 @@ def load_run(run_dir: str):
     from brax.training.acme import running_statistics
     from brax.training.agents.ppo import networks as ppo_networks
 
-    with open(os.path.join(run_dir, "config.json")) as f:
-        cfg = json.load(f)
+    cfg = read_config(run_dir)
     env = make_env(cfg["task"], **cfg["env"])
     params = brax_model.load_params(os.path.join(run_dir, "params.pkl"))
     normalize = running_statistics.normalize if cfg["ppo"].get("normalize_observations") else (lambda x, y: x)

@@ -53,18 +53,22 @@ LIFT_HEIGHT = 0.04  # robosuite: cube_height > table_height + 0.04
 REWARDS = ("robosuite", "dense")
 
 
+def _check_reward(kind: str) -> None:
+    if kind not in REWARDS:
+        raise ValueError(f"pick_cube: reward must be one of {REWARDS}, got {kind!r}")
+
+
 def lift_reward(reach_dist, grasp, cube_height, kind: str = "robosuite", reward_scale: Optional[float] = 1.0,
                 half_size: float = models.CUBE_HALF_SIZE):
     """The staged reward of the module docstring from the EE-cube distance (m), the grasp flag and the
     cube centre's height above the table top (m); ``kind`` "robosuite" or "dense"."""
+    _check_reward(kind)
     reaching = 1.0 - jnp.tanh(10.0 * reach_dist)
     held = jnp.asarray(grasp).astype(reaching.dtype)
     shaped = reaching + 0.25 * held
     if kind == "dense":
         rise_success = LIFT_HEIGHT - half_size
         shaped = shaped + held * jnp.clip((cube_height - half_size) / rise_success, 0.0, 1.0)
-    elif kind != "robosuite":
-        raise ValueError(f"pick_cube: reward must be one of {REWARDS}, got {kind!r}")
     reward = jnp.where(cube_height > LIFT_HEIGHT, 2.25, shaped)
     return reward if reward_scale is None else reward * (reward_scale / 2.25)
 
@@ -101,8 +105,7 @@ class PickCube(base.ControlledEnv):
         reward: str = "robosuite",
         substeps: int = 25,
     ):
-        if reward not in REWARDS:
-            raise ValueError(f"pick_cube: reward must be one of {REWARDS}, got {reward!r}")
+        _check_reward(reward)  # here, not first at trace time
         mj = models.panda_cube()
         kw = dict(controller_kwargs or {})
         if impedance is not None:
