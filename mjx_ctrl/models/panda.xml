@@ -43,7 +43,10 @@
        substep went from 48 ms to 26 ms and its compile from 18 s to 11 s with density=0,
        viscosity=0, iterations=5, ls_iterations=8 (MuJoCo Playground's Panda budget). ls_iterations=4
        then cut the constraint solve a further 12-24 % (B=4096, arm and arm + cube) with the same
-       qacc: within 4e-6 of a 100 / 50 solve in float32, as with 8. None of these
+       qacc: within 4e-6 of a 100 / 50 solve in float32, as with 8. tolerance 1e-6 (robosuite:
+       1e-8, which float32 never reaches, so every world ran to the cap) lets a batch stop
+       early: 10 % more controlled substeps/s at B=4096, qpos after 100 substeps as close to a
+       100 / 50 solve as with 1e-8 (1.6e-6 rad). None of these
        options enter J, M, qfrc_bias or the controllers (the parity fixtures are unaffected).
        timestep 0.002 (robosuite SIMULATION_TIMESTEP), Euler, Newton, impratio 20 are robosuite's.
        Cone: robosuite uses cone="elliptic". MJX 3.17 (JAX backend) supports
@@ -59,7 +62,7 @@
        frictionloss (0.1 per arm joint) is kept: it is part of robosuite's dynamics. -->
   <option timestep="0.002" integrator="Euler" gravity="0 0 -9.81" density="0"
           viscosity="0" impratio="20" cone="pyramidal" solver="Newton"
-          iterations="5" tolerance="1e-08" ls_iterations="4"/>
+          iterations="5" tolerance="1e-06" ls_iterations="4"/>
 
   <default>
     <default class="robot0_visual">

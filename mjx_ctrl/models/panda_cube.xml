@@ -28,8 +28,8 @@
       while loop that runs until every world of a batch has converged or hit the cap, so the cap
       sets the cost. Measured with the grasp script (docs/scenes.md): with 2 iterations the
       contact solve blows up (the cube is thrown off the table); 4 / 4 up to 10 / 10 keep it at
-      rest (< 0.2 mm drift) and lift it without slip. tolerance stays 1e-8: in float32 the
-      solver rarely stops early, the cost is the cap.
+      rest (< 0.2 mm drift) and lift it without slip. tolerance 1e-6 (robosuite: 1e-8,
+      never reached in float32, so every world ran to the cap): ~10 % faster, same trajectory.
     * impratio 1 (robosuite and panda.xml: 20). robosuite's 20 is meant for its elliptic cone.
       With the pyramidal cone and this small budget it makes the friction rows so stiff that the
       solve diverges once the friction is below 1 (measured: cube-table friction 0.15 or
@@ -72,7 +72,7 @@
   <!-- panda.xml:option:begin -->
   <option timestep="0.002" integrator="Euler" gravity="0 0 -9.81" density="0"
           viscosity="0" impratio="20" cone="pyramidal" solver="Newton"
-          iterations="5" tolerance="1e-08" ls_iterations="4"/>
+          iterations="5" tolerance="1e-06" ls_iterations="4"/>
   <!-- panda.xml:option:end -->
   <!-- the scene's own override (see the header): impratio 1, not robosuite's 20 -->
   <option impratio="1"/>

@@ -32,7 +32,7 @@
        m.opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC before mjx.put_model. -->
   <option timestep="0.002" integrator="Euler" gravity="0 0 -9.81" density="0"
           viscosity="0" impratio="20" cone="pyramidal" solver="Newton"
-          iterations="5" tolerance="1e-08" ls_iterations="4"/>
+          iterations="5" tolerance="1e-06" ls_iterations="4"/>
 
   <default>
     <default class="ur5e">
