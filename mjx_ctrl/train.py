@@ -35,7 +35,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mjx_ctrl import envs
+from mjx_ctrl import envs, models
 from mjx_ctrl.envs import _brax_compat
 
 _brax_compat.install()
@@ -619,6 +619,11 @@ def render_rollout(env, make_policy, params, episode_length: int, path: str, wid
         target0 = s.pipeline_state.task.get("target_pos")
         if target0 is not None:  # frame the arm and its target
             cam.lookat[:] = 0.5 * (np.asarray(env.mj_model.stat.center) + np.asarray(target0, float))
+        cube = mujoco.mj_name2id(env.mj_model, mujoco.mjtObj.mjOBJ_BODY, models.CUBE_BODY)
+        cube_geom = mujoco.mj_name2id(env.mj_model, mujoco.mjtObj.mjOBJ_GEOM, models.CUBE_GEOM)
+        if target0 is None and cube >= 0:  # frame the cube and the space above it (not the whole floor)
+            cam.lookat[:] = np.asarray(s.pipeline_state.data.xpos[cube], float) + np.array([0.0, 0.0, 0.25])
+            cam.distance, cam.elevation = 1.7, -20.0
         mj_data = mujoco.MjData(env.mj_model)
         frames = []
         key = jax.random.PRNGKey(seed + 1)
@@ -635,6 +640,12 @@ def render_rollout(env, make_policy, params, episode_length: int, path: str, wid
                 g = renderer.scene.geoms[renderer.scene.ngeom]
                 mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_SPHERE, np.array([0.035, 0, 0]), np.asarray(target, float),
                                     np.eye(3).ravel(), np.array([1.0, 0.2, 0.2, 0.8], np.float32))
+                renderer.scene.ngeom += 1
+            if cube_geom >= 0 and renderer.scene.ngeom < renderer.scene.maxgeom:  # the cube's geom is in
+                g = renderer.scene.geoms[renderer.scene.ngeom]                     # collision group 3 (hidden)
+                mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_BOX, env.mj_model.geom_size[cube_geom],
+                                    mj_data.geom_xpos[cube_geom], mj_data.geom_xmat[cube_geom],
+                                    np.array([0.85, 0.15, 0.15, 1.0], np.float32))
                 renderer.scene.ngeom += 1
             frames.append(Image.fromarray(renderer.render()))
         frames[0].save(path, save_all=True, append_images=frames[1:], duration=int(1000 * env.dt), loop=0)

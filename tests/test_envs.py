@@ -396,3 +396,38 @@ def test_tiny_ppo_reach_learns(tmp_path):
     r = subprocess.run([sys.executable, "-m", "mjx_ctrl.cli", "train", "reach", "--resume", str(out), "--substeps",
                         "5", "--out", str(tmp_path / "bad")], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert r.returncode == 2 and "'env' differs" in r.stderr and "Traceback" not in r.stderr, r.stderr[-2000:]
+
+
+def test_render_rollout_draws_the_cube(tmp_path):
+    """`train.render_rollout` on PickCube (MUJOCO_GL=egl, in a subprocess: the GL backend is fixed at import).
+
+    The cube's geom is in the hidden collision group 3, so the renderer draws it as an overlay box (red);
+    the check counts red pixels in the first frame, which the white arm, beige table and black
+    background do not have, and checks the GIF's frame count.
+    """
+    code = textwrap.dedent(f"""
+        import jax, numpy as np
+        from PIL import Image
+        from brax.training.acme import running_statistics
+        from brax.training.agents.ppo import networks as ppo_networks
+        from mjx_ctrl import train
+        env = train.make_env("pick_cube")
+        nets = train._network_factory({{"policy_hidden": [8], "value_hidden": [8]}})(
+            env.observation_size, env.action_size, preprocess_observations_fn=running_statistics.normalize)
+        norm = running_statistics.init_state(jax.ShapeDtypeStruct((env.observation_size,), np.float32))
+        params = (norm, nets.policy_network.init(jax.random.PRNGKey(0)))
+        path, msg = train.render_rollout(env, ppo_networks.make_inference_fn(nets), params, 3,
+                                         {str(tmp_path / "r.gif")!r}, width=160, height=120)
+        print(msg)
+        im = Image.open(path)
+        frames = im.n_frames
+        rgb = np.asarray(im.convert("RGB")).astype(int)
+        red = (rgb[..., 0] > 120) & (rgb[..., 1] < 0.5 * rgb[..., 0]) & (rgb[..., 2] < 0.5 * rgb[..., 0])
+        print("RESULT", frames, int(red.sum()))
+    """)
+    env = dict(os.environ, MUJOCO_GL="egl")
+    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:]
+    frames, red = map(int, r.stdout.split("RESULT")[1].split())
+    assert frames == 3
+    assert red >= 4, r.stdout
