@@ -592,6 +592,17 @@ def make_evaluator(env, make_policy, num_episodes: int, episode_length: int, det
     return fn
 
 
+def _overlay(scene, geom_type, size, pos, mat, rgba) -> None:
+    """Appends one geom (``mjtGeom``, size, world position, 3x3 orientation, RGBA) to an ``MjvScene``
+    after ``update_scene``; nothing when the scene is full."""
+    import mujoco
+
+    if scene.ngeom < scene.maxgeom:
+        mujoco.mjv_initGeom(scene.geoms[scene.ngeom], geom_type, np.asarray(size, float), np.asarray(pos, float),
+                            np.asarray(mat, float).ravel(), np.asarray(rgba, np.float32))
+        scene.ngeom += 1
+
+
 def render_rollout(env, make_policy, params, episode_length: int, path: str, width: int = 480, height: int = 360,
                    seed: int = 0) -> Tuple[Optional[str], str]:
     """One deterministic episode rendered with ``mujoco.Renderer`` to a GIF (PIL).
@@ -619,10 +630,11 @@ def render_rollout(env, make_policy, params, episode_length: int, path: str, wid
         target0 = s.pipeline_state.task.get("target_pos")
         if target0 is not None:  # frame the arm and its target
             cam.lookat[:] = 0.5 * (np.asarray(env.mj_model.stat.center) + np.asarray(target0, float))
-        cube = mujoco.mj_name2id(env.mj_model, mujoco.mjtObj.mjOBJ_BODY, models.CUBE_BODY)
+        # the cube's geom is in collision group 3, which the renderer hides: it is drawn as an overlay
         cube_geom = mujoco.mj_name2id(env.mj_model, mujoco.mjtObj.mjOBJ_GEOM, models.CUBE_GEOM)
-        if target0 is None and cube >= 0:  # frame the cube and the space above it (not the whole floor)
-            cam.lookat[:] = np.asarray(s.pipeline_state.data.xpos[cube], float) + np.array([0.0, 0.0, 0.25])
+        if target0 is None and cube_geom >= 0:  # frame the cube and the space above it (not the whole floor)
+            cube_pos = s.pipeline_state.data.xpos[env.mj_model.geom_bodyid[cube_geom]]
+            cam.lookat[:] = np.asarray(cube_pos, float) + np.array([0.0, 0.0, 0.25])
             cam.distance, cam.elevation = 1.7, -20.0
         mj_data = mujoco.MjData(env.mj_model)
         frames = []
@@ -636,17 +648,12 @@ def render_rollout(env, make_policy, params, episode_length: int, path: str, wid
             mujoco.mj_forward(env.mj_model, mj_data)
             renderer.update_scene(mj_data, camera=cam)
             target = s.pipeline_state.task.get("target_pos")
-            if target is not None and renderer.scene.ngeom < renderer.scene.maxgeom:
-                g = renderer.scene.geoms[renderer.scene.ngeom]
-                mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_SPHERE, np.array([0.035, 0, 0]), np.asarray(target, float),
-                                    np.eye(3).ravel(), np.array([1.0, 0.2, 0.2, 0.8], np.float32))
-                renderer.scene.ngeom += 1
-            if cube_geom >= 0 and renderer.scene.ngeom < renderer.scene.maxgeom:  # the cube's geom is in
-                g = renderer.scene.geoms[renderer.scene.ngeom]                     # collision group 3 (hidden)
-                mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_BOX, env.mj_model.geom_size[cube_geom],
-                                    mj_data.geom_xpos[cube_geom], mj_data.geom_xmat[cube_geom],
-                                    np.array([0.85, 0.15, 0.15, 1.0], np.float32))
-                renderer.scene.ngeom += 1
+            if target is not None:
+                _overlay(renderer.scene, mujoco.mjtGeom.mjGEOM_SPHERE, [0.035, 0, 0], target, np.eye(3),
+                         [1.0, 0.2, 0.2, 0.8])
+            if cube_geom >= 0:
+                _overlay(renderer.scene, mujoco.mjtGeom.mjGEOM_BOX, env.mj_model.geom_size[cube_geom],
+                         mj_data.geom_xpos[cube_geom], mj_data.geom_xmat[cube_geom], [0.85, 0.15, 0.15, 1.0])
             frames.append(Image.fromarray(renderer.render()))
         frames[0].save(path, save_all=True, append_images=frames[1:], duration=int(1000 * env.dt), loop=0)
         return path, f"wrote rollout video {path} ({len(frames)} frames)"
