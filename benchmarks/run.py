@@ -347,6 +347,31 @@ def plot(result, path):
     return path
 
 
+def merge(paths, out, tag):
+    """Join the ``controller`` and ``loop`` rows of result files from one device into one result."""
+    parts = []
+    for path in paths:
+        with open(path) as f:
+            parts.append(json.load(f))
+    devs = {(r["device"]["device"], r["device"]["jax"], r.get("matmul_precision", "default")) for r in parts}
+    if len(devs) != 1:
+        raise SystemExit(f"--merge: the results differ in device, jax version or matmul precision: {sorted(devs)}")
+    result = dict(parts[0], controller=[], loop=[], argv=[r["argv"] for r in parts],
+                  date=max(r["date"] for r in parts), merged_from=[os.path.basename(p) for p in paths])
+    for r in parts:
+        result["controller"] += r["controller"]
+        result["loop"] += r["loop"]
+        result["robosuite"] = result["robosuite"] or r.get("robosuite")
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(out, f"{tag}.json"), "w") as f:
+        json.dump(result, f, indent=1)
+    md = table(result)
+    with open(os.path.join(out, f"{tag}.md"), "w") as f:
+        f.write(md + "\n")
+    png = plot(result, os.path.join(out, f"{tag}.png"))
+    print(md + f"\n\nwrote {os.path.join(out, tag)}.json/.md" + (f" and {png}" if png else ""))
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--quick", action="store_true", help="small sizes (B up to 256), for a smoke run")
@@ -367,7 +392,12 @@ def main():
                         "matmul may be TF32; 'highest' is full float32)")
     p.add_argument("--out", default=os.path.join(HERE, "results"))
     p.add_argument("--tag", default=None, help="file name stem (default: platform)")
+    p.add_argument("--merge", nargs="+", default=None, metavar="JSON",
+                   help="measure nothing: join the sections of earlier results from one device (e.g. the "
+                        "controller and loop sections run as separate jobs) into <out>/<tag>.json/.md/.png")
     args = p.parse_args()
+    if args.merge:
+        return merge(args.merge, args.out, args.tag or "merged")
 
     sys.path.insert(0, REPO)
     import mjx_ctrl  # noqa: F401  (sets the XLA:CPU flag before jax starts, on new jax)
