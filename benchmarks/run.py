@@ -19,7 +19,8 @@ Sections:
 * **robosuite**: robosuite 1.5.1's own ``run_controller`` µs per call and ``env.step`` rate (Lift,
   Panda), from ``tools/robosuite_bench.py`` run by ``--robosuite-python``, and our ratio to it.
 
-Results go to ``--out`` (default ``benchmarks/results``) as ``<tag>.json`` and ``<tag>.png``.
+Results go to ``--out`` (default ``benchmarks/results``) as ``<tag>.json``, ``<tag>.md`` and ``<tag>.png``;
+``--merge A.json B.json`` joins results of one device (sections run as separate jobs) without measuring.
 """
 
 from __future__ import annotations
