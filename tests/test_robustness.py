@@ -243,3 +243,29 @@ def test_small_products_and_the_inverse_cholesky_factor():
         rhs = g.normal(size=(4, 7, 6))
         np.testing.assert_allclose(jax.vmap(opspace.spd_solve)(jnp.asarray(spd), jnp.asarray(rhs)),
                                    np.linalg.solve(spd, rhs), rtol=1e-8, atol=1e-8)
+
+
+def test_fallback_gathers_the_smallest_size_that_holds_the_flagged():
+    """Every gather size of the batched fallback (8 and 64 = B/16 at B = 1024, then the whole batch) gives
+    numpy's pinv for the flagged matrices and the fast inverse's result for the others."""
+    from mjx_ctrl.controllers import opspace
+
+    assert opspace.gather_sizes(1024) == [8, 64] and opspace.gather_sizes(40) == [8]
+    assert opspace.gather_sizes(4096) == [32, 256] and opspace.gather_sizes(4) == [4]
+    with precision("float64"):
+        g = np.random.default_rng(4)
+        regular, rank5 = g.normal(size=(1024, 6, 9)), g.normal(size=(1024, 6, 5))
+        reg = regular @ regular.transpose(0, 2, 1)
+        sing = rank5 @ rank5.transpose(0, 2, 1)
+        rtol = opspace.default_rtol(jnp.float64)
+        f = jax.jit(jax.vmap(lambda a: opspace.psd_pinv(a, rtol)))
+        perm = g.permutation(1024)  # flagged matrices spread over the batch, not only at its start
+        for n_sing in (1, 8, 9, 64, 65, 300):
+            a = jnp.asarray(np.concatenate([sing[:n_sing], reg[n_sing:]])[perm])
+            ref = np.asarray(opspace.eigh_pinv(a, rtol))
+            out = np.asarray(f(a))
+            scale = np.abs(ref).max(axis=(1, 2), keepdims=True)
+            assert np.all(np.abs(out - ref) <= 1e-9 * scale), (n_sing, np.abs(out - ref).max())
+            flagged = perm < n_sing
+            ranks = np.linalg.matrix_rank(out[flagged], tol=1e-6 * float(scale.max()))
+            assert np.all(ranks <= 5), (n_sing, ranks)

@@ -7,11 +7,14 @@ exact singularity the torques stay finite, per arm, so a singular arm never affe
 Speed: an eigen-decomposition is a LAPACK call per matrix on CPU (≈4 µs for 6x6, most of the
 controller's time). :func:`psd_pinv` therefore inverts through an unrolled Cholesky factorisation and
 the inverse of its factor (elementwise ops that vectorise across the batch, then small products), and
-falls back to the eigen-decomposition only for the matrices whose Cholesky pivots are tiny (relative
-pivot below ``FALLBACK_PIVOT``: far above the truncation threshold, so the two paths agree wherever
-the fast one is taken). Under ``jax.vmap`` the fallback runs only on the flagged arms (gathered, up to
-1/16 of the batch; beyond that on all of them), through ``jax.custom_batching.custom_vmap``. ``M``
-(SPD, with armature) is always inverted through its Cholesky factor. ``method="eigh"`` keeps the plain
+falls back to the eigen-decomposition only for the matrices that could be near the truncation: a
+relative Cholesky pivot below ``FALLBACK_PIVOT``, or a condition estimate ``trace(a⁻¹) max(diag a)`` (at
+least cond / n) above ``min(MAX_COND, 0.5 / (n rtol))``, so that wherever the fast path is taken no
+eigenvalue is within 2x of the truncation and the two paths agree. (The pivot test alone misses some
+exactly rank-deficient matrices, whose rounded pivots can stay near 1e-9 in float64.) Under ``jax.vmap``
+the fallback runs only on the flagged arms (gathered into the smaller of 1/128 and 1/16 of the batch
+that holds them; beyond that on all of them), through ``jax.custom_batching.custom_vmap``. ``M`` (SPD,
+with armature) is always inverted through its Cholesky factor. ``method="eigh"`` keeps the plain
 eigen-decomposition everywhere (use it to differentiate through the controller: custom_vmap has no
 derivative rule).
 """
@@ -29,6 +32,8 @@ from mjx_ctrl.linalg import mm, mv, tmv
 
 FALLBACK_PIVOT = {"float64": 1e-9, "float32": 1e-3}
 """Relative Cholesky pivot (``pivot / max diag``) under which the eigen-decomposition is used."""
+MAX_COND = {"float64": 1e12, "float32": 1e4}
+"""Condition estimate above which the eigen-decomposition is used (capped by ``0.5 / (n rtol)``)."""
 
 
 def default_rtol(dtype) -> float:
@@ -94,42 +99,59 @@ def spd_solve(a: jnp.ndarray, b: jnp.ndarray) -> jnp.ndarray:
     return mm(jnp.swapaxes(li, -1, -2), mm(li, b))
 
 
-def _fast_inverse(a: jnp.ndarray, dtype_name: str):
-    """(inverse through Cholesky, ok) for symmetric ``a`` (..., n, n); ok False where a pivot is tiny."""
+def _fast_inverse(a: jnp.ndarray, rtol: float, dtype_name: str):
+    """(inverse through Cholesky, ok) for symmetric ``a`` (..., n, n); ok False where a pivot is tiny or
+    the condition estimate is large (see the module doc)."""
     a = 0.5 * (a + jnp.swapaxes(a, -1, -2))
+    n = a.shape[-1]
     li, piv = cholesky_inverse_factor(a)
     scale = jnp.max(jnp.abs(jnp.diagonal(a, axis1=-2, axis2=-1)), axis=-1)
     inv = mm(jnp.swapaxes(li, -1, -2), li)
-    ok = (jnp.min(piv, axis=-1) > FALLBACK_PIVOT[dtype_name] * scale) & jnp.all(jnp.isfinite(inv), axis=(-2, -1))
+    cond = jnp.trace(inv, axis1=-2, axis2=-1) * scale
+    ok = ((jnp.min(piv, axis=-1) > FALLBACK_PIVOT[dtype_name] * scale)
+          & (cond < min(MAX_COND[dtype_name], 0.5 / (n * rtol)))
+          & jnp.all(jnp.isfinite(inv), axis=(-2, -1)))
     return inv, ok
+
+
+def gather_sizes(batch: int) -> list[int]:
+    """How many flagged matrices the batched fallback gathers for its eigen-decomposition: ``cap // 8``
+    if they fit, else ``cap = batch // 16`` (at least 8), beyond that the whole batch. The fallback's cost
+    is the gathered count; two sizes, not more, because each adds an eigen-decomposition to compile."""
+    cap = min(batch, max(8, batch // 16))
+    return [cap // 8, cap] if cap // 8 >= 8 else [cap]
 
 
 @functools.lru_cache(maxsize=None)
 def _pinv_fn(rtol: float, dtype_name: str):
     @jax.custom_batching.custom_vmap
     def pinv(a):
-        inv, ok = _fast_inverse(a, dtype_name)
+        inv, ok = _fast_inverse(a, rtol, dtype_name)
         return lax.cond(ok, lambda: inv, lambda: eigh_pinv(a, rtol))
 
     @pinv.def_vmap
     def _batched(axis_size, in_batched, a):
         if not in_batched[0]:
             return pinv(a), False
-        inv, ok = _fast_inverse(a, dtype_name)
+        inv, ok = _fast_inverse(a, rtol, dtype_name)
         bad = ~ok
         n_bad = jnp.sum(bad)
-        k = min(axis_size, max(8, axis_size // 16))
+        sizes = gather_sizes(axis_size)
 
-        def few():
-            idx = jnp.nonzero(bad, size=k, fill_value=0)[0]
-            fix = eigh_pinv(a[idx], rtol)
-            return inv.at[idx].set(jnp.where(bad[idx][:, None, None], fix, inv[idx]))
+        def few(k):
+            def fix_k():
+                idx = jnp.nonzero(bad, size=k, fill_value=0)[0]
+                fix = eigh_pinv(a[idx], rtol)
+                return inv.at[idx].set(jnp.where(bad[idx][:, None, None], fix, inv[idx]))
+
+            return fix_k
 
         def every():
             return jnp.where(bad[:, None, None], eigh_pinv(a, rtol), inv)
 
-        branch = jnp.where(n_bad == 0, 0, jnp.where(n_bad <= k, 1, 2))
-        return lax.switch(branch, [lambda: inv, few, every]), True
+        # 0: none flagged; i + 1: the smallest gather size >= n_bad; len(sizes) + 1: all of them
+        branch = jnp.where(n_bad == 0, 0, 1 + jnp.sum(n_bad > jnp.asarray(sizes)))
+        return lax.switch(branch, [lambda: inv] + [few(k) for k in sizes] + [every]), True
 
     return pinv
 
