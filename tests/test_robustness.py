@@ -155,6 +155,8 @@ def test_wrong_action_shape_fails_at_trace_time():
         ("OSC_POSE", {"interpolation": "cubic"}, "interpolation"),
         ("OSC_POSE", {"ramp_ratio": 0}, "ramp_ratio"),
         ("OSC_POSE", {"kpp": 1}, "kpp"),
+        ("OSC_POSE", {"pinv_rtol": -1e-6}, "pinv_rtol"),
+        ("OSC_POSE", {"pinv_rtol": float("nan")}, "pinv_rtol"),
         ("JOINT_POSITION", {"kp": [50] * 6}, "kp"),
         ("JOINT_POSITION", {"qpos_limits": [[0] * 7]}, "qpos_limits"),
         ("JOINT_POSITION", {"input_type": "absolute", "impedance_mode": "variable"}, "input_type"),
@@ -269,3 +271,6 @@ def test_fallback_gathers_the_smallest_size_that_holds_the_flagged():
             flagged = perm < n_sing
             ranks = np.linalg.matrix_rank(out[flagged], tol=1e-6 * float(scale.max()))
             assert np.all(ranks <= 5), (n_sing, ranks)
+        # rtol = 0 (no truncation) traces and inverts regular matrices
+        f0 = jax.jit(jax.vmap(lambda a: opspace.psd_pinv(a, 0.0)))
+        np.testing.assert_allclose(np.asarray(f0(jnp.asarray(reg[:16]))), np.linalg.inv(reg[:16]), rtol=1e-8, atol=1e-10)

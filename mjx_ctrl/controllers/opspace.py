@@ -109,7 +109,7 @@ def _fast_inverse(a: jnp.ndarray, rtol: float, dtype_name: str):
     inv = mm(jnp.swapaxes(li, -1, -2), li)
     cond = jnp.trace(inv, axis1=-2, axis2=-1) * scale
     ok = ((jnp.min(piv, axis=-1) > FALLBACK_PIVOT[dtype_name] * scale)
-          & (cond < min(MAX_COND[dtype_name], 0.5 / (n * rtol)))
+          & (cond < (min(MAX_COND[dtype_name], 0.5 / (n * rtol)) if rtol > 0 else MAX_COND[dtype_name]))
           & jnp.all(jnp.isfinite(inv), axis=(-2, -1)))
     return inv, ok
 

@@ -370,6 +370,10 @@ def make(arm: arm_lib.Arm, control_ori: bool = True, **kw) -> OSC:
     base.check_nonneg(np.asarray([nullspace_kp]), "nullspace_kp")
     pinv_method = kw.pop("pinv_method", "auto")
     base.check_choice(pinv_method, ("auto", "eigh"), "pinv_method")
+    pinv_rtol = kw.pop("pinv_rtol", None)
+    if pinv_rtol is not None:
+        pinv_rtol = float(pinv_rtol)
+        base.check_nonneg(np.asarray([pinv_rtol]), "pinv_rtol")
     ctrl = OSC(
         arm=arm,
         input_min=base.as_tuple(in_min),
@@ -394,7 +398,7 @@ def make(arm: arm_lib.Arm, control_ori: bool = True, **kw) -> OSC:
         input_ref_frame=frame,
         uncouple_pos_ori=bool(kw.pop("uncouple_pos_ori", True)),
         nullspace_kp=nullspace_kp,
-        pinv_rtol=kw.pop("pinv_rtol", None),
+        pinv_rtol=pinv_rtol,
         pinv_method=pinv_method,
         quirks=quirks,
     )
