@@ -38,12 +38,12 @@ def kernel_stats(trace_path: str, evals: int, top: int = 12) -> dict:
     events = trace["traceEvents"] if isinstance(trace, dict) else trace
     pname = {e["pid"]: e["args"]["name"] for e in events
              if e.get("ph") == "M" and e.get("name") == "process_name" and "args" in e}
-    dev = {p for p, n in pname.items() if "/device:" in n and "CPU" not in n.upper().split("/device:")[-1]}
+    dev = {p for p, n in pname.items() if "/device:" in n and "/device:cpu" not in n.lower()}
     ks = [e for e in events if e.get("ph") == "X" and e.get("pid") in dev and e.get("dur") is not None]
     if not ks:
         return {"device_processes": sorted(pname.values()), "kernels": 0}
-    # One stream's kernels, ignoring per-op duplicates on other "XLA Ops"/"XLA Modules" rows: keep the
-    # thread that has the most events (the compute stream).
+    # One stream's kernels, ignoring the per-op duplicates on the "XLA Ops"/"XLA Modules" rows: the row
+    # named like a stream with the most events (the compute stream), else the row with the most events.
     by_tid = collections.Counter((e["pid"], e["tid"]) for e in ks)
     tname = {(e["pid"], e["tid"]): e["args"]["name"] for e in events
              if e.get("ph") == "M" and e.get("name") == "thread_name" and "args" in e}
@@ -86,7 +86,7 @@ def main():
 
     from mjx_ctrl import arm as arm_lib
     from mjx_ctrl import sim
-    from run import _device, _in_loop, _panda_setup, _random_states, _timeit
+    from run import _compile, _device, _in_loop, _panda_setup, _random_states, _time_compiled
 
     jax.config.update("jax_enable_x64", args.dtype == "float64")
     mj, arm, _ = _panda_setup("arm")
@@ -110,16 +110,14 @@ def main():
            "batch": args.batch, "dtype": args.dtype, "evals_per_loop": n, "stages": {}}
     loops = {}
     for name, f in stages.items():
-        loops[name] = jax.jit(functools.partial(_in_loop, f, n))
-        comp, dt = _timeit(loops[name], s, d, max_iters=20)
+        loops[name], comp = _compile(jax.jit(functools.partial(_in_loop, f, n)), s, d)
+        dt = _time_compiled(loops[name], s, d, max_iters=20)
         out["stages"][name] = {"us_per_eval_in_loop": dt / n * 1e6, "compile_s": comp}
         print(f"{name:9s} {args.controller} B={args.batch} {args.dtype}: {dt / n * 1e6:8.1f} us per evaluation "
               f"in a loop (compile {comp:.1f} s)", flush=True)
 
     with tempfile.TemporaryDirectory() as tmp:
-        for name, f in loops.items():
-            c = f.lower(s, d).compile()
-            jax.block_until_ready(c(s, d))
+        for name, c in loops.items():  # compiled and run above: the trace holds no compile
             sub = os.path.join(tmp, name.replace(".", "_"))
             with jax.profiler.trace(sub, create_perfetto_trace=True):
                 jax.block_until_ready(c(s, d))

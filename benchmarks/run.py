@@ -47,9 +47,15 @@ def _compile(f, *args):
 
 def _timeit(f, *args, min_time=0.5, max_iters=200):
     """(compile_s, seconds per call) of ``jax.jit``-ed ``f`` (already jitted, lowered here)."""
+    c, compile_s = _compile(f, *args)
+    return compile_s, _time_compiled(c, *args, min_time=min_time, max_iters=max_iters)
+
+
+def _time_compiled(c, *args, min_time=0.5, max_iters=200):
+    """Seconds per call of compiled ``c`` on ``args``: one warm-up call, then calls until ``min_time`` s
+    or ``max_iters`` calls."""
     import jax
 
-    c, compile_s = _compile(f, *args)
     out = c(*args)
     jax.block_until_ready(out)
     n, t0 = 0, time.perf_counter()
@@ -59,7 +65,7 @@ def _timeit(f, *args, min_time=0.5, max_iters=200):
         if n >= max_iters or time.perf_counter() - t0 > min_time:
             break
     jax.block_until_ready(out)
-    return compile_s, (time.perf_counter() - t0) / n
+    return (time.perf_counter() - t0) / n
 
 
 def _alternate(fns, rounds=3, calls=3):
@@ -348,6 +354,18 @@ def plot(result, path):
     return path
 
 
+def write_outputs(result, out, tag) -> str:
+    """Writes ``<out>/<tag>.json``, ``.md`` (the table) and ``.png`` (the plot, where matplotlib is
+    installed); returns the table and what was written."""
+    with open(os.path.join(out, f"{tag}.json"), "w") as f:
+        json.dump(result, f, indent=1)
+    md = table(result)
+    with open(os.path.join(out, f"{tag}.md"), "w") as f:
+        f.write(md + "\n")
+    png = plot(result, os.path.join(out, f"{tag}.png"))
+    return md + f"\n\nwrote {os.path.join(out, tag)}.json/.md" + (f" and {png}" if png else "")
+
+
 def merge(paths, out, tag):
     """Join the ``controller`` and ``loop`` rows of result files from one device into one result."""
     parts = []
@@ -364,13 +382,7 @@ def merge(paths, out, tag):
         result["loop"] += r["loop"]
         result["robosuite"] = result["robosuite"] or r.get("robosuite")
     os.makedirs(out, exist_ok=True)
-    with open(os.path.join(out, f"{tag}.json"), "w") as f:
-        json.dump(result, f, indent=1)
-    md = table(result)
-    with open(os.path.join(out, f"{tag}.md"), "w") as f:
-        f.write(md + "\n")
-    png = plot(result, os.path.join(out, f"{tag}.png"))
-    print(md + f"\n\nwrote {os.path.join(out, tag)}.json/.md" + (f" and {png}" if png else ""))
+    print(write_outputs(result, out, tag))
 
 
 def main():
@@ -445,13 +457,7 @@ def main():
                                                  rows=result["controller"])
     if "loop" not in args.skip:
         result["loop"] = bench_loop(loop_batches, args.scenes, args.substeps, log, save=save, rows=result["loop"])
-    save()
-    png = plot(result, os.path.join(args.out, f"{tag}.png"))
-    md = table(result)
-    with open(os.path.join(args.out, f"{tag}.md"), "w") as f:
-        f.write(md + "\n")
-    log("\n" + md)
-    log(f"\nwrote {os.path.join(args.out, tag)}.json/.md" + (f" and {png}" if png else ""))
+    log("\n" + write_outputs(result, args.out, tag))
 
 
 if __name__ == "__main__":

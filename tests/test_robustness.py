@@ -185,6 +185,12 @@ def test_bad_arm_names_are_reported():
         mjx_ctrl.from_config({"kp": 1}, mjx_ctrl.Arm.from_model(mj, models.PANDA_SITE, models.PANDA_ARM_JOINTS))
 
 
+def _regular_and_rank5(g, n):
+    """``n`` random regular 6x6 PSD matrices (A Aᵀ, A 6x9) and ``n`` exactly rank-5 ones (A 6x5)."""
+    regular, rank5 = g.normal(size=(n, 6, 9)), g.normal(size=(n, 6, 5))
+    return regular @ regular.transpose(0, 2, 1), rank5 @ rank5.transpose(0, 2, 1)
+
+
 @pytest.mark.parametrize("dtype", ["float64", "float32"])
 def test_fast_pinv_equals_the_eigen_pinv_on_mixed_batches(dtype):
     """The Cholesky fast path + gathered eigh fallback == numpy-style pinv, per matrix, in every branch."""
@@ -192,10 +198,7 @@ def test_fast_pinv_equals_the_eigen_pinv_on_mixed_batches(dtype):
 
     with precision(dtype):
         g = np.random.default_rng(3)
-        regular = g.normal(size=(40, 6, 9))
-        rank5 = g.normal(size=(40, 6, 5))
-        reg = regular @ regular.transpose(0, 2, 1)
-        sing = rank5 @ rank5.transpose(0, 2, 1)
+        reg, sing = _regular_and_rank5(g, 40)
         dt = jnp.float64 if dtype == "float64" else jnp.float32
         rtol = opspace.default_rtol(dt)
         tol = 1e-9 if dtype == "float64" else 2e-3
@@ -256,9 +259,7 @@ def test_fallback_gathers_the_smallest_size_that_holds_the_flagged():
     assert opspace.gather_sizes(4096) == [32, 256] and opspace.gather_sizes(4) == [4]
     with precision("float64"):
         g = np.random.default_rng(4)
-        regular, rank5 = g.normal(size=(1024, 6, 9)), g.normal(size=(1024, 6, 5))
-        reg = regular @ regular.transpose(0, 2, 1)
-        sing = rank5 @ rank5.transpose(0, 2, 1)
+        reg, sing = _regular_and_rank5(g, 1024)
         rtol = opspace.default_rtol(jnp.float64)
         f = jax.jit(jax.vmap(lambda a: opspace.psd_pinv(a, rtol)))
         perm = g.permutation(1024)  # flagged matrices spread over the batch, not only at its start

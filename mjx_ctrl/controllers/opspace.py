@@ -139,19 +139,16 @@ def _pinv_fn(rtol: float, dtype_name: str):
         sizes = gather_sizes(axis_size)
 
         def few(k):
-            def fix_k():
-                idx = jnp.nonzero(bad, size=k, fill_value=0)[0]
-                fix = eigh_pinv(a[idx], rtol)
-                return inv.at[idx].set(jnp.where(bad[idx][:, None, None], fix, inv[idx]))
-
-            return fix_k
+            idx = jnp.nonzero(bad, size=k, fill_value=0)[0]
+            fix = eigh_pinv(a[idx], rtol)
+            return inv.at[idx].set(jnp.where(bad[idx][:, None, None], fix, inv[idx]))
 
         def every():
             return jnp.where(bad[:, None, None], eigh_pinv(a, rtol), inv)
 
         # 0: none flagged; i + 1: the smallest gather size >= n_bad; len(sizes) + 1: all of them
         branch = jnp.where(n_bad == 0, 0, 1 + jnp.sum(n_bad > jnp.asarray(sizes)))
-        return lax.switch(branch, [lambda: inv] + [few(k) for k in sizes] + [every]), True
+        return lax.switch(branch, [lambda: inv] + [functools.partial(few, k) for k in sizes] + [every]), True
 
     return pinv
 
