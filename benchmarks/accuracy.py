@@ -1,10 +1,15 @@
 """float32 accuracy of the controllers on this device, against float64 on the same device.
 
-    python benchmarks/accuracy.py            # B = 256 random Panda states and actions
+    python benchmarks/accuracy.py                 # B = 256 states per distribution, Panda and UR5e
+    python benchmarks/accuracy.py --json out.json
 
-For each controller: max |Δτ| (N·m) and max |Δτ| / (1 + |τ|) of the float32 torques against the
-float64 ones, with jax's default matmul precision and with ``jax.default_matmul_precision("highest")``.
-On NVIDIA GPUs the default float32 matmul may use TF32 (10-bit mantissa); this shows what it costs.
+For each arm, state distribution (:mod:`mjx_ctrl.states`: near home σ 0.2 / 0.5 rad, uniform over the joint
+ranges, within 1e-3 rad of exact singularities) and controller: the largest ``|Δτ| / (1 + |τ|)`` of the
+float32 torques against the float64 ones, over the states with ``cond(J M⁻¹ Jᵀ) <= 1e6`` (the accuracy
+promise) and over all of them, and whether every torque is finite; with jax's default matmul precision
+and with ``jax.default_matmul_precision("highest")`` (on NVIDIA GPUs the default float32 matmul may be
+TF32). Both precisions see the same states: float32 rounds them first, float64 starts from the rounded
+values.
 """
 
 from __future__ import annotations
@@ -17,20 +22,39 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 
+import mjx_ctrl  # noqa: E402,F401  (XLA flags before jax starts)
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 from mujoco import mjx  # noqa: E402
 
-import mjx_ctrl  # noqa: E402
-from mjx_ctrl import models, sim  # noqa: E402
+from mjx_ctrl import arm as arm_lib  # noqa: E402
+from mjx_ctrl import models, sim, states  # noqa: E402
 
 NAMES = ["OSC_POSE", "OSC_POSITION", "JOINT_POSITION", "JOINT_VELOCITY", "IK_POSE"]
+COND_MAX = 1e6
 
 
-def torques(name, qpos, qvel, act, precision=None):
-    mj = models.panda()
-    arm, _ = models.panda_arms(mj)
+def robot(name):
+    """(mujoco model, arm) of a shipped robot."""
+    if name == "panda":
+        mj = models.panda()
+        return mj, models.panda_arms(mj)[0]
+    mj = models.ur5e()
+    return mj, mjx_ctrl.Arm.from_model(mj, site=models.UR5E_SITE, joints=models.UR5E_ARM_JOINTS,
+                                       base_site=models.UR5E_BASE_SITE)
+
+
+def full_state(mj, arm, q, qd):
+    qpos = np.tile(mj.qpos0, (len(q), 1))
+    qvel = np.zeros((len(q), mj.nv))
+    qpos[:, list(arm.qpos_idx)] = q
+    qvel[:, list(arm.dof_idx)] = qd
+    return qpos, qvel
+
+
+def torques(mj, arm, name, qpos, qvel, act, precision=None):
+    """(B, n) torques of controller ``name`` after ``set_goal(act)`` at the given states, current dtype."""
     m = mjx.put_model(mj)
     d0 = mjx.make_data(m)
     ctrl = mjx_ctrl.make(name, arm)
@@ -49,36 +73,64 @@ def torques(name, qpos, qvel, act, precision=None):
         return np.asarray(f(*args), np.float64)
 
 
+def task_condition(mj, arm, qpos, qvel):
+    """cond(J M⁻¹ Jᵀ) per state (float64, numpy)."""
+    m = mjx.put_model(mj)
+    d0 = mjx.make_data(m)
+    a = jax.jit(jax.vmap(lambda q, v: arm_lib.read(arm, m, sim.prepare(m, d0.replace(qpos=q, qvel=v)))))(
+        jnp.asarray(qpos), jnp.asarray(qvel))
+    J = np.concatenate([np.asarray(a.J_pos), np.asarray(a.J_ori)], 1)
+    lam_inv = J @ np.linalg.solve(np.asarray(a.M), J.transpose(0, 2, 1))
+    w = np.linalg.eigvalsh(lam_inv)
+    return w[:, -1] / np.maximum(w[:, 0], 1e-300)
+
+
+def measure(robots=("panda", "ur5e"), kinds=states.DISTRIBUTIONS, names=NAMES, batch=256, log=print):
+    rows = []
+    for rname in robots:
+        mj, arm = robot(rname)
+        for kind in kinds:
+            q, qd = states.for_robot(rname, kind, batch)
+            qpos, qvel = full_state(mj, arm, q, qd)
+            qpos, qvel = qpos.astype(np.float32).astype(np.float64), qvel.astype(np.float32).astype(np.float64)
+            act = np.random.default_rng(1).uniform(-1, 1, (batch, 7)).astype(np.float32)
+            jax.config.update("jax_enable_x64", True)
+            cond = task_condition(mj, arm, qpos, qvel)
+            ok = cond <= COND_MAX
+            for name in names:
+                jax.config.update("jax_enable_x64", True)
+                ref = torques(mj, arm, name, qpos, qvel, act)
+                jax.config.update("jax_enable_x64", False)
+                row = {"robot": rname, "distribution": kind, "controller": name, "batch": batch,
+                       "share_cond_le_1e6": float(ok.mean()), "cond_median": float(np.median(cond)),
+                       "tau_max": float(np.abs(ref).max())}
+                for label, prec in (("default", None), ("highest", "highest")):
+                    tau = torques(mj, arm, name, qpos, qvel, act, prec)
+                    rel = (np.abs(tau - ref) / (1 + np.abs(ref))).max(axis=1)
+                    row[f"{label}_rel_cond_le_1e6"] = float(rel[ok].max()) if ok.any() else None
+                    row[f"{label}_rel_all"] = float(np.nanmax(rel))
+                    row[f"{label}_finite"] = bool(np.all(np.isfinite(tau)))
+                rows.append(row)
+                c = row["default_rel_cond_le_1e6"]
+                log(f"{rname:5s} {kind:9s} {name:15s} cond<=1e6: {100 * ok.mean():5.1f} % of states, "
+                    f"rel err {('%.1e' % c) if c is not None else '   -   '} (highest "
+                    f"{('%.1e' % row['highest_rel_cond_le_1e6']) if c is not None else '-'}), all states "
+                    f"{row['default_rel_all']:.1e}, finite {row['default_finite'] and row['highest_finite']}")
+    jax.config.update("jax_enable_x64", False)
+    return rows
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--batch", type=int, default=256)
+    p.add_argument("--robots", nargs="+", default=["panda", "ur5e"], choices=["panda", "ur5e"])
+    p.add_argument("--controllers", nargs="+", default=NAMES)
     p.add_argument("--json", default=None, help="also write the rows here")
     args = p.parse_args()
-    rng = np.random.default_rng(0)
-    mj = models.panda()
-    qpos = np.tile(mj.qpos0, (args.batch, 1))
-    qpos[:, :7] = np.asarray(models.PANDA_INIT_QPOS) + rng.normal(0, 0.3, (args.batch, 7))
-    qvel = np.zeros((args.batch, mj.nv))
-    qvel[:, :7] = rng.normal(0, 0.3, (args.batch, 7))
-    act = rng.uniform(-1, 1, (args.batch, 7))
     dev = jax.devices()[0]
     print(f"# float32 vs float64 torques on {getattr(dev, 'device_kind', dev.platform)}, jax {jax.__version__}, "
-          f"B={args.batch}")
-    rows = []
-    for name in NAMES:
-        jax.config.update("jax_enable_x64", True)
-        ref = torques(name, qpos, qvel, act)
-        jax.config.update("jax_enable_x64", False)
-        row = {"controller": name, "tau_max": float(np.abs(ref).max())}
-        for label, prec in (("default", None), ("highest", "highest")):
-            tau = torques(name, qpos, qvel, act, prec)
-            err = np.abs(tau - ref)
-            row[f"{label}_abs"] = float(err.max())
-            row[f"{label}_rel"] = float((err / (1 + np.abs(ref))).max())
-        rows.append(row)
-        print(f"{name:15s} |tau| max {row['tau_max']:8.2f} N·m   default: {row['default_abs']:.2e} N·m "
-              f"(rel {row['default_rel']:.1e})   highest: {row['highest_abs']:.2e} N·m (rel {row['highest_rel']:.1e})",
-              flush=True)
+          f"B={args.batch} per distribution")
+    rows = measure(args.robots, names=args.controllers, batch=args.batch)
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"device": str(getattr(dev, "device_kind", dev.platform)), "jax": jax.__version__,

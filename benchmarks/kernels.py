@@ -40,6 +40,7 @@ def kernel_stats(trace_path: str, evals: int, top: int = 12) -> dict:
              if e.get("ph") == "M" and e.get("name") == "process_name" and "args" in e}
     dev = {p for p, n in pname.items() if "/device:" in n and "/device:cpu" not in n.lower()}
     ks = [e for e in events if e.get("ph") == "X" and e.get("pid") in dev and e.get("dur") is not None]
+    d2h = sum(1 for e in ks if any(t in e.get("name", "") for t in ("DtoH", "D2H", "DeviceToHost")))
     if not ks:
         return {"device_processes": sorted(pname.values()), "kernels": 0}
     # One stream's kernels, ignoring the per-op duplicates on the "XLA Ops"/"XLA Modules" rows: the row
@@ -65,6 +66,7 @@ def kernel_stats(trace_path: str, evals: int, top: int = 12) -> dict:
         "busy_us_per_eval": busy / evals, "span_us_per_eval": (t1 - t0) / evals,
         "busy_fraction": busy / (t1 - t0) if t1 > t0 else 1.0,
         "median_kernel_us": durs[len(durs) // 2],
+        "device_to_host_copies_per_eval": d2h / evals,
         "top": [{"name": n[:120], "count_per_eval": c / evals, "us_per_eval": d / evals}
                 for n, (c, d) in sorted(agg.items(), key=lambda kv: -kv[1][1])[:top]],
     }
@@ -76,6 +78,7 @@ def main():
     p.add_argument("--batch", type=int, default=4096)
     p.add_argument("--dtype", default="float32", choices=["float32", "float64"])
     p.add_argument("--evals", type=int, default=100, help="evaluations chained in the traced loop")
+    p.add_argument("--distribution", default="uniform", help="state distribution (mjx_ctrl.states)")
     p.add_argument("--json", default=None, help="write the result here")
     args = p.parse_args()
 
@@ -92,7 +95,7 @@ def main():
     mj, arm, _ = _panda_setup("arm")
     m = mjx.put_model(mj)
     d0 = mjx.make_data(m)
-    qpos, qvel = _random_states(mj, args.batch)
+    qpos, qvel = _random_states(mj, args.batch, arm=arm, distribution=args.distribution)
     dt_ = d0.qpos.dtype
     d = jax.jit(jax.vmap(lambda q, v: sim.prepare(m, d0.replace(qpos=q, qvel=v))))(
         jnp.asarray(qpos, dt_), jnp.asarray(qvel, dt_))
@@ -105,9 +108,14 @@ def main():
         return jnp.concatenate([jnp.ravel(x) for x in jax.tree.leaves(st)])
 
     stages = {"arm.read": jax.vmap(read), "torque": jax.vmap(lambda s_, d_: ctrl.torque(s_, m, d_)[0])}
+    hlo = jax.jit(stages["torque"]).lower(s, d).compile().as_text()
+    static = {op: hlo.count(f" {op}(") for op in ("conditional", "while", "custom-call", "send", "recv", "outfeed")}
+    print(f"compiled torque: {static} (conditionals, loops, library calls and host transfers in its HLO)",
+          flush=True)
     n = args.evals
     out = {"device": _device(), "date": time.strftime("%Y-%m-%d"), "controller": args.controller,
-           "batch": args.batch, "dtype": args.dtype, "evals_per_loop": n, "stages": {}}
+           "batch": args.batch, "dtype": args.dtype, "distribution": args.distribution,
+           "evals_per_loop": n, "compiled_torque_ops": static, "stages": {}}
     loops = {}
     for name, f in stages.items():
         loops[name], comp = _compile(jax.jit(functools.partial(_in_loop, f, n)), s, d)
@@ -132,7 +140,8 @@ def main():
                 continue
             print(f"{name:9s} {k['kernels_per_eval']:6.1f} kernels per evaluation, busy "
                   f"{k['busy_us_per_eval']:7.1f} us, span {k['span_us_per_eval']:7.1f} us per evaluation "
-                  f"({100 * k['busy_fraction']:.0f} % busy), median kernel {k['median_kernel_us']:.1f} us "
+                  f"({100 * k['busy_fraction']:.0f} % busy), median kernel {k['median_kernel_us']:.1f} us, "
+                  f"{k['device_to_host_copies_per_eval']:.1f} device->host copies per evaluation "
                   f"[row {k['row']}]", flush=True)
             for t in k["top"]:
                 print(f"    {t['us_per_eval']:7.2f} us  x{t['count_per_eval']:5.1f}  {t['name']}", flush=True)

@@ -145,20 +145,40 @@ def _panda_setup(scene: str):
     return mj, arm, grip
 
 
-def _random_states(mj, B, seed=0):
-    import numpy as np
-
+def _robot(robot: str):
+    """(mujoco model, arm) of a shipped arm."""
+    import mjx_ctrl
     from mjx_ctrl import models
 
-    rng = np.random.default_rng(seed)
+    if robot == "panda":
+        mj = models.panda()
+        return mj, models.panda_arms(mj)[0]
+    mj = models.ur5e()
+    return mj, mjx_ctrl.Arm.from_model(mj, site=models.UR5E_SITE, joints=models.UR5E_ARM_JOINTS,
+                                       base_site=models.UR5E_BASE_SITE)
+
+
+def _random_states(mj, B, seed=0, robot="panda", arm=None, distribution="home_0.2"):
+    """Full (qpos (B, nq), qvel (B, nv)) with the arm's joints from ``mjx_ctrl.states`` (``distribution``)."""
+    import numpy as np
+
+    from mjx_ctrl import states
+
+    if arm is None:
+        arm = _robot(robot)[1]
+    q, qd = states.for_robot(robot, distribution, B, seed)
     qpos = np.tile(mj.qpos0, (B, 1))
-    qpos[:, :7] = np.asarray(models.PANDA_INIT_QPOS) + rng.normal(0, 0.2, (B, 7))
     qvel = np.zeros((B, mj.nv))
-    qvel[:, :7] = rng.normal(0, 0.2, (B, 7))
+    qpos[:, list(arm.qpos_idx)] = q
+    qvel[:, list(arm.dof_idx)] = qd
     return qpos, qvel
 
 
-def bench_controllers(batches, names, dtypes, log, save=lambda: None, rows=None):
+def bench_controllers(batches, names, dtypes, log, save=lambda: None, rows=None, robots=("panda",),
+                      distributions=("home_0.2",), robot_batches=None):
+    """Controller-alone rows for every robot x state distribution x controller x dtype x batch. One
+    compile per (robot, controller, dtype, batch): the distributions only change the data.
+    ``robot_batches`` maps a robot to its own batch sizes (default: ``batches``)."""
     import jax
     import jax.numpy as jnp
     from mujoco import mjx
@@ -169,34 +189,46 @@ def bench_controllers(batches, names, dtypes, log, save=lambda: None, rows=None)
     rows = [] if rows is None else rows
     for dtype in dtypes:
         jax.config.update("jax_enable_x64", dtype == "float64")
-        mj, arm, _ = _panda_setup("arm")
-        m = mjx.put_model(mj)
-        d0 = mjx.make_data(m)
-        qpos, qvel = _random_states(mj, max(batches))
-        prep = jax.jit(jax.vmap(lambda q, v: sim.prepare(m, d0.replace(qpos=q, qvel=v))))
-        d_all = prep(jnp.asarray(qpos, d0.qpos.dtype), jnp.asarray(qvel, d0.qpos.dtype))
-        for name in names:
-            ctrl = mjx_ctrl.make(name, arm)
-            act = jnp.zeros(ctrl.action_dim, d0.qpos.dtype) + 0.3
+        for robot in robots:
+            mj, arm = _robot(robot)
+            m = mjx.put_model(mj)
+            d0 = mjx.make_data(m)
+            bs = (robot_batches or {}).get(robot, batches)
+            prep = jax.jit(jax.vmap(lambda q, v: sim.prepare(m, d0.replace(qpos=q, qvel=v))))
+            data = {}
+            for dist in distributions:
+                qpos, qvel = _random_states(mj, max(bs), robot=robot, arm=arm, distribution=dist)
+                data[dist] = prep(jnp.asarray(qpos, d0.qpos.dtype), jnp.asarray(qvel, d0.qpos.dtype))
+            for name in names:
+                ctrl = mjx_ctrl.make(name, arm)
+                act = jnp.zeros(ctrl.action_dim, d0.qpos.dtype) + 0.3
 
-            def init(d):
-                return ctrl.set_goal(ctrl.init(m, d), m, d, act)
+                def init(d):
+                    return ctrl.set_goal(ctrl.init(m, d), m, d, act)
 
-            one = jax.vmap(lambda s, d: ctrl.torque(s, m, d)[0])
-            f = jax.jit(one)
-            for B in batches:
-                d = jax.tree.map(lambda x: x[:B], d_all)
-                s = jax.jit(jax.vmap(init))(d)
-                comp, dt = _timeit(f, s, d)
-                n = int(min(200, max(5, 0.05 / dt)))  # ~50 ms of work per timed call
-                _, dt_loop = _timeit(jax.jit(functools.partial(_in_loop, one, n)), s, d, max_iters=20)
-                row = {"section": "controller", "controller": name, "dtype": dtype, "batch": B,
-                       "compile_s": comp, "us_per_call": dt * 1e6, "arm_evals_per_s": B / dt,
-                       "us_in_loop": dt_loop / n * 1e6}
-                rows.append(row)
-                save()
-                log(f"controller {name:14s} {dtype}  B={B:6d}  {B / dt / 1e6:8.3f} M arm-evals/s  "
-                    f"{dt * 1e3:8.3f} ms/call  {dt_loop / n * 1e3:8.3f} ms/eval in a loop  compile {comp:5.1f} s")
+                one = jax.vmap(lambda s, d: ctrl.torque(s, m, d)[0])
+                for B in bs:
+                    d_first = jax.tree.map(lambda x: x[:B], data[distributions[0]])
+                    s_first = jax.jit(jax.vmap(init))(d_first)
+                    f, comp = _compile(jax.jit(one), s_first, d_first)
+                    n = None
+                    loop = None
+                    for dist in distributions:
+                        d = jax.tree.map(lambda x: x[:B], data[dist])
+                        s = jax.jit(jax.vmap(init))(d)
+                        dt = _time_compiled(f, s, d)
+                        if loop is None:
+                            n = int(min(200, max(5, 0.05 / dt)))  # ~50 ms of work per timed call
+                            loop, _ = _compile(jax.jit(functools.partial(_in_loop, one, n)), s, d)
+                        dt_loop = _time_compiled(loop, s, d, max_iters=20)
+                        row = {"section": "controller", "robot": robot, "distribution": dist, "controller": name,
+                               "dtype": dtype, "batch": B, "compile_s": comp, "us_per_call": dt * 1e6,
+                               "arm_evals_per_s": B / dt, "us_in_loop": dt_loop / n * 1e6}
+                        rows.append(row)
+                        save()
+                        log(f"controller {robot:5s} {dist:9s} {name:14s} {dtype}  B={B:6d}  "
+                            f"{B / dt / 1e6:8.3f} M arm-evals/s  {dt * 1e3:8.3f} ms/call  "
+                            f"{dt_loop / n * 1e3:8.3f} ms/eval in a loop  compile {comp:5.1f} s")
     jax.config.update("jax_enable_x64", False)
     return rows
 
@@ -216,7 +248,7 @@ def bench_loop(batches, scenes, substeps, log, policy_steps=1, rounds=3, save=la
         d0 = mjx.make_data(m)
         stack = sim.Stack.of(mjx_ctrl.make("OSC_POSE", arm), mjx_ctrl.make("GRIP", grip))
         for B in batches:
-            qpos, qvel = _random_states(mj, B)
+            qpos, qvel = _random_states(mj, B, arm=arm)
             qpos, qvel = jnp.asarray(qpos, d0.qpos.dtype), jnp.asarray(qvel, d0.qpos.dtype)
             d, st = jax.jit(jax.vmap(lambda q, v: sim.init(m, d0.replace(qpos=q, qvel=v), stack)))(qpos, qvel)
             acts = jnp.asarray(
@@ -290,14 +322,15 @@ def table(result) -> str:
     ref = {r["controller"]: r for r in (result.get("robosuite") or {}).get("rows", [])}
     lines = [f"Device: {result['device']['device']} ({result['device']['platform']}), jax "
              f"{result['device']['jax']}, {result['date']}", "",
-             "| controller alone | dtype | B | arm-evals/s | µs per call | µs per eval in a loop | "
+             "| controller alone | arm | states | dtype | B | arm-evals/s | µs per call | µs per eval in a loop | "
              "× robosuite per arm | compile s |",
-             "|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in result["controller"]:
         rs = ref.get(r["controller"])
         ratio = _ratio(r['arm_evals_per_s'] * rs['run_controller_us'] * 1e-6) if rs else "–"
         loop = f"{r['us_in_loop']:,.1f}" if "us_in_loop" in r else "–"
-        lines.append(f"| {r['controller']} | {r['dtype']} | {r['batch']} | {r['arm_evals_per_s']:,.0f} | "
+        lines.append(f"| {r['controller']} | {r.get('robot', 'panda')} | {r.get('distribution', 'home_0.2')} | "
+                     f"{r['dtype']} | {r['batch']} | {r['arm_evals_per_s']:,.0f} | "
                      f"{r['us_per_call']:,.1f} | {loop} | {ratio} | {r['compile_s']:.1f} |")
     lines += ["", "| closed loop (OSC_POSE + GRIP) | B | substeps/s | policy steps/s | physics only substeps/s | "
               "controller share | × robosuite env.step | compile s |", "|---|---|---|---|---|---|---|---|"]
@@ -327,10 +360,16 @@ def plot(result, path):
         return None
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
     ax = axes[0]
-    keys = sorted({(r["controller"], r["dtype"]) for r in result["controller"]})
-    for k in keys:
-        rs = [r for r in result["controller"] if (r["controller"], r["dtype"]) == k]
-        ax.plot([r["batch"] for r in rs], [r["arm_evals_per_s"] for r in rs], "o-", label=f"{k[0]} {k[1]}")
+    def ckey(r):
+        return (r.get("robot", "panda"), r["controller"], r["dtype"])
+
+    for k in sorted({ckey(r) for r in result["controller"]}):
+        rs = [r for r in result["controller"] if ckey(r) == k]
+        bs = sorted({r["batch"] for r in rs})
+        if len(bs) < 2:
+            continue
+        worst = [min(r["arm_evals_per_s"] for r in rs if r["batch"] == b) for b in bs]
+        ax.plot(bs, worst, "o-", label=f"{k[1]} {k[2]} ({k[0]}, worst state distribution)")
     for r in (result.get("robosuite") or {}).get("rows", []):
         ax.axhline(1e6 / r["run_controller_us"], ls="--", lw=0.8, color="gray")
     ax.set(xscale="log", yscale="log", xlabel="arms (B)", ylabel="arm-evals/s",
@@ -392,6 +431,10 @@ def main():
     p.add_argument("--loop-batch", type=int, nargs="+", default=None, help="closed-loop batch sizes")
     p.add_argument("--controllers", nargs="+", default=["OSC_POSE", "OSC_POSITION", "JOINT_POSITION"])
     p.add_argument("--dtypes", nargs="+", default=["float32", "float64"])
+    p.add_argument("--distributions", nargs="+", default=None,
+                   help="state distributions of the controller rows (mjx_ctrl.states; default: all)")
+    p.add_argument("--robots", nargs="+", default=["panda", "ur5e"], choices=["panda", "ur5e"],
+                   help="arms of the controller rows (the UR5e at the largest batch <= 4096 only)")
     p.add_argument("--scenes", nargs="+", default=["arm", "cube"], choices=["arm", "cube"])
     p.add_argument("--substeps", type=int, default=25)
     p.add_argument("--robosuite-python", default=os.environ.get("ROBOSUITE_PYTHON"),
@@ -453,8 +496,13 @@ def main():
         result["robosuite"] = bench_robosuite(args.robosuite_python, log)
     save()
     if "controller" not in args.skip:
+        from mjx_ctrl import states
+
+        dists = tuple(args.distributions or states.DISTRIBUTIONS)
+        ur_b = [max([b for b in batches if b <= 4096] or [min(batches)])]
         result["controller"] = bench_controllers(batches, args.controllers, args.dtypes, log, save,
-                                                 rows=result["controller"])
+                                                 rows=result["controller"], robots=tuple(args.robots),
+                                                 distributions=dists, robot_batches={"ur5e": ur_b})
     if "loop" not in args.skip:
         result["loop"] = bench_loop(loop_batches, args.scenes, args.substeps, log, save=save, rows=result["loop"])
     log("\n" + write_outputs(result, args.out, tag))

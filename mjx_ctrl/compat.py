@@ -76,15 +76,24 @@ def resolve(quirks) -> Quirks:
     raise ValueError(f"quirks: expected one of {list(PRESETS)} or a compat.Quirks, got {quirks!r}")
 
 
+@jax.custom_jvp
 def _f32(x: jnp.ndarray) -> jnp.ndarray:
-    """Rounds to the nearest float32 while keeping the dtype (immune to XLA's FMA contraction)."""
+    """Rounds to the nearest float32 while keeping the dtype (immune to XLA's FMA contraction). Its
+    derivative is the identity (the rounding's own is zero almost everywhere): gradients see the float64
+    formula that the rounding approximates."""
     return lax.reduce_precision(x, exponent_bits=8, mantissa_bits=23)
+
+
+@_f32.defjvp
+def _f32_jvp(primals, tangents):
+    return _f32(primals[0]), tangents[0]
 
 
 def axisangle2quat(v: jnp.ndarray) -> jnp.ndarray:
     """robosuite's ``axisangle2quat`` in its operation order: (3,) rad -> MuJoCo ``(w, x, y, z)`` (4,)."""
-    angle = jnp.sqrt(jnp.sum(v * v))
-    zero = angle == 0
+    sq = jnp.sum(v * v)
+    zero = sq == 0
+    angle = jnp.sqrt(jnp.where(zero, 1.0, sq)) * ~zero  # finite gradient at 0
     axis = v / jnp.where(zero, 1.0, angle)
     q = jnp.concatenate([jnp.cos(angle / 2.0)[None], axis * jnp.sin(angle / 2.0)])
     return jnp.where(zero, jnp.array([1.0, 0.0, 0.0, 0.0], v.dtype), q)

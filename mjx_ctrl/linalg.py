@@ -1,16 +1,26 @@
-"""Small dense products written as broadcast-multiply-and-sum.
+"""Small dense linear algebra for the controllers, written for ``jax.vmap`` over thousands of arms.
 
-Under ``jax.vmap`` a ``(6, 7) @ (7, 6)`` becomes a batched ``dot_general``, which XLA:CPU lowers to one
-library matmul per matrix: at B=4096 on a 2-core CPU it took 2.8 ms, where the same product written as
-an elementwise multiply and a reduction (fused, vectorised across the batch) took 0.16 ms. The
-controllers' matrices are at most 9 x 9, so the products below are used throughout the controller laws.
-On GPU the form fuses as well and is computed in full float32 (no TF32 rounding of ``@``).
+Two rules shape everything here:
+
+* **Products** are broadcast-multiply-and-sum (:func:`mm`, :func:`mv`, :func:`tmv`). Under ``jax.vmap`` a
+  ``(6, 7) @ (7, 6)`` becomes a batched ``dot_general``, which XLA:CPU lowers to one library matmul per
+  matrix (2.8 ms at B=4096 on a 2-core CPU, against 0.16 ms for the same product as a fused multiply and
+  reduction). On GPU the form fuses as well and runs in full float32 (no TF32 rounding of ``@``).
+* **Factorisations** (:func:`cholesky`, :func:`qr_r`) are unrolled over the columns, with no
+  data-dependent control flow: every arm of a batch runs the same instructions whatever its state, nothing
+  waits on the host, and ``jax.grad`` / ``jax.jacfwd`` pass through. Each step works on whole columns
+  (and, in :func:`qr_r`, on the block of remaining columns at once) rather than on scalar entries: on
+  XLA:CPU the scalar form ran at the same speed but its reverse-mode derivative (the controller's torque
+  w.r.t. M and J at B=256) took 46 s to compile against 5 s, because XLA recomputes the long scalar chains
+  in every fused loop that needs them.
+
+Shapes are per arm (n <= 9 joints, 6 task rows); leading batch dimensions are carried along.
 """
 
 from __future__ import annotations
 
 import jax.numpy as jnp
-
+from jax import lax
 
 def mm(a: jnp.ndarray, b: jnp.ndarray) -> jnp.ndarray:
     """``a @ b`` for ``a`` (..., n, k) and ``b`` (..., k, m)."""
@@ -25,3 +35,78 @@ def mv(a: jnp.ndarray, x: jnp.ndarray) -> jnp.ndarray:
 def tmv(a: jnp.ndarray, x: jnp.ndarray) -> jnp.ndarray:
     """``aᵀ @ x`` for ``a`` (..., k, n) and ``x`` (..., k)."""
     return jnp.sum(a * x[..., :, None], axis=-2)
+
+
+def rsqrt(x: jnp.ndarray) -> jnp.ndarray:
+    """``1/√x`` for ``x >= 0``, finite at 0 (``x`` is floored at the dtype's smallest normal number)."""
+    return lax.rsqrt(jnp.maximum(x, jnp.finfo(x.dtype).tiny))
+
+
+def cholesky(a: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
+    """``(L, 1/diag(L))`` of symmetric positive definite ``a`` (..., n, n) = L Lᵀ, L lower triangular (only
+    the lower triangle of ``a`` is read). A non-positive pivot (``a`` not SPD) is floored at the smallest
+    normal number, so the result stays finite."""
+    n = a.shape[-1]
+    below = jnp.arange(n)
+    cols, r = [], []
+    for j in range(n):
+        c = a[..., :, j]
+        for k in range(j):
+            c = c - cols[k] * cols[k][..., j:j + 1]
+        rj = rsqrt(c[..., j])
+        r.append(rj)
+        cols.append(jnp.where(below >= j, c * rj[..., None], 0.0))
+    return jnp.stack(cols, -1), jnp.stack(r, -1)
+
+
+def solve_lower(L: jnp.ndarray, r: jnp.ndarray, b: jnp.ndarray) -> jnp.ndarray:
+    """``L⁻¹ b`` (forward substitution) for lower-triangular ``L`` (..., n, n) with ``r = 1/diag(L)``;
+    ``b`` (..., n, m)."""
+    rows = []
+    for i in range(L.shape[-1]):
+        t = b[..., i, :]
+        for k in range(i):
+            t = t - L[..., i, k, None] * rows[k]
+        rows.append(t * r[..., i, None])
+    return jnp.stack(rows, -2)
+
+
+def upper_inverse(R: jnp.ndarray, r: jnp.ndarray) -> jnp.ndarray:
+    """``R⁻¹`` (..., k, k), upper triangular, of upper-triangular ``R`` with ``r = 1/diag(R)`` (column by
+    column). Applying it as ``R⁻¹ (R⁻ᵀ x)`` (two products) was as accurate as two triangular solves in the
+    controllers' float32 checks and faster on CPU and GPU: the solves' scalar recurrences ended up repeated
+    inside XLA's fused loops."""
+    k = R.shape[-1]
+    e = jnp.eye(k, dtype=R.dtype)
+    cols = []
+    for j in range(k):
+        c = e[j]
+        for i in range(j):
+            c = c - R[..., i, j, None] * cols[i]
+        cols.append(c * r[..., j, None])
+    return jnp.stack(cols, -1)
+
+
+def qr_r(w: jnp.ndarray, d: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
+    """``(R, 1/diag(R))`` of the QR factorisation of the stacked matrix ``[w; diag(√d)]``.
+
+    ``w`` (..., m, k), ``d`` (..., k) >= 0. ``R`` (..., k, k) is upper triangular with
+    ``RᵀR = wᵀw + diag(d)`` and is computed without forming ``wᵀw`` (modified Gram-Schmidt), so its
+    accuracy follows the condition number of ``w``, not its square: in float32 it resolves eigenvalues of
+    ``wᵀw`` down to ~1e-13 of the largest, where the formed ``wᵀw`` has lost them below ~1e-7. Q is not
+    kept. With ``d > 0`` every ``R_jj >= √d_j``: finite and smooth in ``w`` also where ``w`` loses rank.
+    """
+    k = w.shape[-1]
+    s = jnp.concatenate([w, jnp.sqrt(d)[..., None, :] * jnp.eye(k, dtype=w.dtype)], -2)  # (m + k, k)
+    rows, r = [], []
+    for j in range(k):
+        v = s[..., :, 0]
+        nrm2 = jnp.sum(v * v, -1)
+        rj = rsqrt(nrm2)
+        r.append(rj)
+        q = v * rj[..., None]
+        rest = s[..., :, 1:]  # the columns right of j, projected against q together
+        dots = jnp.sum(q[..., :, None] * rest, -2)
+        rows.append(jnp.concatenate([jnp.zeros(nrm2.shape + (j,), w.dtype), (nrm2 * rj)[..., None], dots], -1))
+        s = rest - q[..., :, None] * dots[..., None, :]
+    return jnp.stack(rows, -2), jnp.stack(r, -1)

@@ -70,7 +70,7 @@ def mat_to_quat(r: jnp.ndarray) -> jnp.ndarray:
     )
     pivots = jnp.stack([1 + tr, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22], -1)
     idx = jnp.argmax(pivots, axis=-1)
-    q = jnp.take_along_axis(cands, idx[..., None, None], axis=-2)[..., 0, :]
+    q = sum(jnp.where((idx == k)[..., None], cands[..., k, :], 0.0) for k in range(4))  # a select, no gather
     q = q / jnp.linalg.norm(q, axis=-1, keepdims=True)
     return jnp.where(q[..., :1] < 0, -q, q)
 
@@ -103,9 +103,11 @@ def quat_to_axis_angle(q: jnp.ndarray) -> jnp.ndarray:
     """Quaternion ``(w, x, y, z)`` (..., 4) -> axis-angle (..., 3), angle in [0, 2π) rad (robosuite's
     ``quat2axisangle``; the quaternion is assumed unit)."""
     w = jnp.clip(q[..., 0], -1.0, 1.0)
-    den = jnp.sqrt(jnp.maximum(1.0 - w * w, 0.0))
-    is_zero = den == 0
-    k = jnp.where(is_zero, 0.0, 2.0 * jnp.arccos(w) / jnp.where(is_zero, 1.0, den))
+    den2 = 1.0 - w * w
+    is_zero = den2 <= 0
+    # 2 acos(w) / sqrt(1 - w²) -> 2 as w -> 1 (the identity); both where()s keep the gradient finite there.
+    w_safe = jnp.where(is_zero, 0.0, w)
+    k = jnp.where(is_zero, 2.0, 2.0 * jnp.arccos(w_safe) / jnp.sqrt(jnp.where(is_zero, 1.0, den2)))
     return q[..., 1:] * k[..., None]
 
 

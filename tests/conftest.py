@@ -28,8 +28,47 @@ def precision(dtype: str):
         jax.config.update("jax_enable_x64", old)
 
 
-def load_case(name):
-    z = np.load(os.path.join(FIXTURES, name))
+# robosuite's float32 Euler orientation ramp (OSC_POSE with interpolation) goes through numpy's float32
+# sin / cos / arctan2, whose SIMD kernels round differently on different CPUs (AVX-512 and AVX2 machines
+# disagree in the last bit). The cases that depend on it are recorded once per such numpy arithmetic, in
+# FIXTURES/numpy_float32/<fingerprint>/, where the fingerprint hashes what this numpy makes of the ramp
+# fixture's inputs; the top-level files are one such recording (its fingerprint: that of the top-level euler_ramp.npz).
+RAMP_VARIANTS = os.path.join(FIXTURES, "numpy_float32")
+
+
+def _fingerprint(out):
+    import hashlib
+
+    return hashlib.sha256(np.asarray(out, np.float32).tobytes()).hexdigest()[:12]
+
+
+@functools.lru_cache(maxsize=None)
+def ramp_fingerprint():
+    """12 hex digits naming this numpy's float32 arithmetic: a hash of its ramp of the fixture's inputs."""
+    z = np.load(os.path.join(FIXTURES, "euler_ramp.npz"))
+    return _fingerprint(mjx_ctrl.compat.euler_ramp_host(z["start"], z["goal"], z["fraction"]))
+
+
+def _default_ramp_fingerprint():
+    return _fingerprint(np.load(os.path.join(FIXTURES, "euler_ramp.npz"))["out"])
+
+
+def ramp_fixture_dir():
+    """The folder holding this machine's recordings of the ramp-dependent cases; skips the test where this
+    numpy's float32 arithmetic was never recorded (record it: docs/fixtures.md, "Float32 ramp cases")."""
+    fp = ramp_fingerprint()
+    if fp == _default_ramp_fingerprint():
+        return FIXTURES
+    path = os.path.join(RAMP_VARIANTS, fp)
+    if not os.path.isdir(path):
+        pytest.skip(f"robosuite's float32 ramp was not recorded for this numpy's arithmetic ({fp}): "
+                    "see docs/fixtures.md")
+    return path
+
+
+def load_case(name, ramp=False):
+    """``(meta, arrays)`` of a fixture; ``ramp=True``: this machine's recording of a ramp-dependent case."""
+    z = np.load(os.path.join(ramp_fixture_dir() if ramp else FIXTURES, name))
     meta = json.loads(str(z["meta_json"]))
     return meta, {k: z[k] for k in z.files if k != "meta_json"}
 

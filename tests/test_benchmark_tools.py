@@ -17,7 +17,7 @@ def _result(device="NVIDIA H100", jax="0.11.2", controller=(), loop=(), date="20
             "matmul_precision": "default", "controller": list(controller), "loop": list(loop), "robosuite": None}
 
 
-CTRL = {"section": "controller", "controller": "OSC_POSE", "dtype": "float32", "batch": 4096, "compile_s": 2.0,
+CTRL = {"section": "controller", "robot": "ur5e", "distribution": "uniform", "controller": "OSC_POSE", "dtype": "float32", "batch": 4096, "compile_s": 2.0,
         "us_per_call": 400.0, "arm_evals_per_s": 4096 / 400e-6, "us_in_loop": 180.0}
 LOOP = {"section": "loop", "scene": "arm", "batch": 4096, "substeps": 25, "compile_s": 16.0,
         "compile_physics_only_s": 15.0, "substeps_per_s": 2.0e6, "policy_steps_per_s": 8.0e4,
@@ -33,7 +33,7 @@ def test_merge_joins_sections(tmp_path):
     assert out["controller"] == [CTRL] and out["loop"] == [LOOP]
     assert out["date"] == "2026-12-16" and out["merged_from"] == ["a.json", "b.json"]
     md = (tmp_path / "out" / "gpu.md").read_text()
-    assert "| OSC_POSE | float32 | 4096 | 10,240,000 |" in md and "| Panda | 4096 | 2,000,000 | 80,000 |" in md
+    assert "| OSC_POSE | ur5e | uniform | float32 | 4096 | 10,240,000 |" in md and "| Panda | 4096 | 2,000,000 | 80,000 |" in md
 
 
 def test_merge_refuses_other_devices(tmp_path):

@@ -52,7 +52,7 @@ def test_fixtures_cover_every_mode():
 
 @pytest.mark.parametrize("name", PARITY)
 def test_float64(name):
-    meta, data = load_case(name)
+    meta, data = load_case(name, ramp=_float32_ori_ramp(load_case(name)[0]))
     with precision("float64"):
         ctrl, m, grip = build(meta)
         tau, g = replay(ctrl, m, data, meta["substeps"], meta["goal_update_mode"], grip)
@@ -131,7 +131,7 @@ RAMP_CASES = [n for n in PARITY if _float32_ori_ramp(load_case(n)[0])]
 def test_the_ramp_cases_need_the_exact_float32_ramp():
     """The JAX float64 Euler ramp (euler_ramp_exact=False) misses robosuite by more than 1e-5 N·m."""
     assert RAMP_CASES
-    meta, data = load_case(RAMP_CASES[0])
+    meta, data = load_case(RAMP_CASES[0], ramp=True)
     with precision("float64"):
         ctrl, m, grip = build(meta)
         ctrl = dataclasses.replace(ctrl, quirks=mjx_ctrl.compat.Quirks(euler_ramp_exact=False))
@@ -147,9 +147,9 @@ def test_euler_ramp_matches_robosuite_bit_for_bit():
     import jax
     import jax.numpy as jnp
 
-    from conftest import FIXTURES
+    from conftest import ramp_fixture_dir
 
-    z = np.load(os.path.join(FIXTURES, "euler_ramp.npz"))
+    z = np.load(os.path.join(ramp_fixture_dir(), "euler_ramp.npz"))
     host = mjx_ctrl.compat.euler_ramp_host(z["start"], z["goal"], z["fraction"])
     assert np.array_equal(host, z["out"].astype(host.dtype))
     with precision("float64"):

@@ -141,10 +141,9 @@ class IK(base.Controller):
             ]
         )
         J = a.J_full
-        jjt = mm(J, J.T)
-        dq = tmv(J, jnp.linalg.solve(jjt + self.damping**2 * jnp.eye(6, dtype=J.dtype), twist))
-        proj = mm(mm(J.T, opspace.psd_pinv(jjt, opspace.default_rtol(J.dtype))), J)  # J⁺ J
-        dq = dq + mv(jnp.eye(self.arm.n, dtype=J.dtype) - proj, jnp.asarray(self.nullspace_gains) * (s.q0 - a.q))
+        dq = tmv(J, opspace.damped_solve(J, self.damping, twist))
+        v = jnp.asarray(self.nullspace_gains, J.dtype) * (s.q0 - a.q)
+        dq = dq + v - opspace.row_space_projection(J, v, opspace.default_rtol(J.dtype))  # (I - J⁺J) v
         mx = jnp.max(jnp.abs(dq))
         dq = dq * jnp.where(mx > self.max_dq, self.max_dq / jnp.where(mx > 0, mx, 1.0), 1.0)
         goal = jnp.clip(a.q + dq * self.integration_dt, jnp.asarray(self.arm.joint_min), jnp.asarray(self.arm.joint_max))
@@ -159,7 +158,7 @@ class IK(base.Controller):
 
 
 def _clip_norm(v, limit):
-    n = jnp.sqrt(jnp.sum(v * v))
+    n, _ = rotations._safe_norm(v)
     return v * jnp.where(n > limit, limit / jnp.where(n > 0, n, 1.0), 1.0)
 
 

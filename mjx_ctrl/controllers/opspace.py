@@ -1,44 +1,51 @@
 """Operational-space matrices (robosuite's ``control_utils.opspace_matrices`` / ``nullspace_torques``).
 
-Every inverse of a task-space matrix is a pseudo-inverse of a symmetric PSD matrix with robosuite's
-semantics (``np.linalg.pinv(a, rcond=1e-15)``: eigenvalues with ``|λ| <= rtol * max|λ|`` dropped). At an
-exact singularity the torques stay finite, per arm, so a singular arm never affects others in a batch.
+robosuite inverts the task-space inertia ``a = J M⁻¹ Jᵀ`` with ``np.linalg.pinv(a, rcond=1e-15)``
+(eigenvalues ``<= 1e-15 max`` dropped: an exact inverse everywhere but at exact singularities). The default
+here, ``method="qr"``, computes the same quantity with one cost at every arm state and no data-dependent
+control flow:
 
-Speed: an eigen-decomposition is a LAPACK call per matrix on CPU (≈4 µs for 6x6, most of the
-controller's time). :func:`psd_pinv` therefore inverts through an unrolled Cholesky factorisation and
-the inverse of its factor (elementwise ops that vectorise across the batch, then small products), and
-falls back to the eigen-decomposition only for the matrices that could be near the truncation: a
-relative Cholesky pivot below ``FALLBACK_PIVOT``, or a condition estimate ``trace(a⁻¹) max(diag a)`` (at
-least cond / n) above ``min(MAX_COND, 0.5 / (n rtol))``, so that wherever the fast path is taken no
-eigenvalue is within 2x of the truncation and the two paths agree. (The pivot test alone misses some
-exactly rank-deficient matrices, whose rounded pivots can stay near 1e-9 in float64.) Under ``jax.vmap``
-the fallback runs only on the flagged arms (gathered into the smaller of 1/128 and 1/16 of the batch
-that holds them; beyond that on all of them), through ``jax.custom_batching.custom_vmap``. ``M`` (SPD,
-with armature) is always inverted through its Cholesky factor. ``method="eigh"`` keeps the plain
-eigen-decomposition everywhere (use it to differentiate through the controller: custom_vmap has no
-derivative rule).
+* ``M = L Lᵀ`` (unrolled Cholesky), ``W = L⁻¹ Jᵀ`` (n, 6), so ``a = Wᵀ W``;
+* ``R``: the QR factor of ``[W; √D]``, ``RᵀR = a + D``, computed from ``W`` without forming ``a``
+  (:func:`mjx_ctrl.linalg.qr_r`), so float32 keeps the accuracy that ``cond(W) = √cond(a)`` allows;
+* ``Λ = G + G D G`` with ``G = (a + D)⁻¹ = R⁻¹R⁻ᵀ`` (twice-iterated Tikhonov), applied to vectors
+  through ``R⁻¹`` (four triangular products), never formed.
+
+``D = rtol · diag(tr(a_pos) I₃, tr(a_ori) I₃)`` (unit-consistent per block). On an eigenvalue ``λ`` of a
+block, ``Λ`` acts as ``(λ + 2δ) / (λ + δ)²``, which is ``1/λ`` to a relative ``(δ/λ)²``: with the float64
+default ``rtol = 1e-15`` that is robosuite's inverse to ~1e-16 wherever ``cond(a) < 1e7`` and below
+robosuite's own rounding up to ``cond(a) ≈ 1e11``. Where an eigenvalue vanishes (an exact singularity) its
+direction gets no task torque (``Jᵀ Λ`` acts on it as ``2σ/δ → 0``), which is what the truncation of the
+pseudo-inverse does; in between the torque passes smoothly from one to the other instead of jumping, and it
+is bounded (``|Jᵀ Λ|`` ≲ ``0.8 / √δ`` on each direction) at and near singular poses, so one singular arm
+never produces an overflow for itself or a NaN for its batch. Everything is differentiable.
+
+``Λ_pos`` / ``Λ_ori`` (robosuite's uncoupled ``pinv(J_pos M⁻¹ J_posᵀ)``, ``pinv(J_ori M⁻¹ J_oriᵀ)``) use the
+same construction on their blocks; ``Λ_pos``'s factor is the leading 3x3 block of the full one.
+``method="eigh"`` keeps robosuite's exact truncation (``np.linalg.pinv`` of the formed ``a``, one
+eigen-decomposition per matrix: several times slower on CPU, and in float32 only as accurate as the formed
+``a``; its gradient is undefined where eigenvalues repeat).
 """
 
 from __future__ import annotations
 
-import functools
 from typing import NamedTuple
 
-import jax
 import jax.numpy as jnp
-from jax import lax
 
+from mjx_ctrl import linalg
 from mjx_ctrl.linalg import mm, mv, tmv
 
-FALLBACK_PIVOT = {"float64": 1e-9, "float32": 1e-3}
-"""Relative Cholesky pivot (``pivot / max diag``) under which the eigen-decomposition is used."""
-MAX_COND = {"float64": 1e12, "float32": 1e4}
-"""Condition estimate above which the eigen-decomposition is used (capped by ``0.5 / (n rtol)``)."""
+METHODS = ("qr", "eigh")
 
 
-def default_rtol(dtype) -> float:
-    """robosuite's 1e-15 in float64; ``10 * 6 * eps`` (numpy's pinv default for 6x6) in float32."""
-    return 1e-15 if jnp.dtype(dtype) == jnp.float64 else 60 * float(jnp.finfo(dtype).eps)
+def default_rtol(dtype, method: str = "qr") -> float:
+    """robosuite's 1e-15 in float64. float32: 1e-9 for ``"qr"`` (the filter then moves float32 torques by
+    < 1e-4 relative up to ``cond(a) = 1e6``), ``10 · 6 · eps`` (numpy's pinv default for 6x6) for
+    ``"eigh"``, whose formed ``a`` holds no eigenvalue below ~1e-7 of the largest."""
+    if jnp.dtype(dtype) == jnp.float64:
+        return 1e-15
+    return 1e-9 if method == "qr" else 60 * float(jnp.finfo(dtype).eps)
 
 
 def eigh_pinv(a: jnp.ndarray, rtol: float) -> jnp.ndarray:
@@ -50,149 +57,112 @@ def eigh_pinv(a: jnp.ndarray, rtol: float) -> jnp.ndarray:
     return mm(v * inv[..., None, :], jnp.swapaxes(v, -1, -2))
 
 
-def _cholesky(a: jnp.ndarray):
-    """Unrolled Cholesky of SPD ``a`` (..., n, n): entries of L as a dict ``{(i, j): (...,)}``, and the
-    pivots (..., n)."""
-    n = a.shape[-1]
-    L, piv = {}, []
-    for j in range(n):
-        s = a[..., j, j]
-        for k in range(j):
-            s = s - L[j, k] * L[j, k]
-        piv.append(s)
-        d = jnp.sqrt(jnp.maximum(s, jnp.finfo(a.dtype).tiny))
-        L[j, j] = d
-        inv_d = 1.0 / d
-        for i in range(j + 1, n):
-            t = a[..., i, j]
-            for k in range(j):
-                t = t - L[i, k] * L[j, k]
-            L[i, j] = t * inv_d
-    return L, jnp.stack(piv, axis=-1)
+def _filtered(X: jnp.ndarray, d: jnp.ndarray, x: jnp.ndarray) -> jnp.ndarray:
+    """``(G + G D G) x`` with ``G = X Xᵀ`` (``X = R⁻¹``), ``D = diag(d)``; ``x`` (..., k)."""
+    def g(v):
+        return mv(X, tmv(X, v))
+
+    return g(x + d * g(x))
 
 
-def cholesky_inverse_factor(a: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
-    """``(L⁻¹, pivots)`` for SPD ``a`` (..., n, n) = L Lᵀ: ``L⁻¹`` (..., n, n) lower triangular, so that
-    ``a⁻¹ = L⁻ᵀ L⁻¹``; the squared Cholesky pivots (..., n) tell how close ``a`` is to singular.
+class TaskSpace(NamedTuple):
+    """One arm's task space, factored once per torque evaluation (world frame: 3 position rows, then 3
+    rotation rows). Build it with :func:`factor`; apply ``Λ`` with :meth:`lam`."""
 
-    Written as unrolled scalar operations over the batch, then small products (:mod:`mjx_ctrl.linalg`):
-    on CPU this is several times faster than a factorisation followed by substitution for each
-    right-hand side, and it has no LAPACK call."""
-    n = a.shape[-1]
-    L, piv = _cholesky(a)
-    Li = {}
-    for i in range(n):
-        Li[i, i] = 1.0 / L[i, i]
-        for j in range(i):
-            t = L[i, j] * Li[j, j]
-            for k in range(j + 1, i):
-                t = t + L[i, k] * Li[k, j]
-            Li[i, j] = -t * Li[i, i]
-    z = jnp.zeros_like(L[0, 0])
-    rows = [jnp.stack([Li[i, j] if j <= i else z for j in range(n)], axis=-1) for i in range(n)]
-    return jnp.stack(rows, axis=-2), piv
+    J: jnp.ndarray  # (6, n) task Jacobian [J_pos; J_ori]
+    X: jnp.ndarray  # (6, 6) "qr": R⁻¹ (upper), RᵀR = J M⁻¹ Jᵀ + diag(d); "eigh": Λ_full
+    d: jnp.ndarray  # (6,) "qr": regularisation [δ_pos] * 3 + [δ_ori] * 3; "eigh": zeros
+    X_ori: jnp.ndarray  # (3, 3) "qr": R_ori⁻¹, R_oriᵀR_ori = J_ori M⁻¹ J_oriᵀ + δ_ori I; "eigh": Λ_ori
+    lam_pos: jnp.ndarray  # "eigh": Λ_pos (3, 3); "qr": (0, 0) (its factor is the leading block of R)
 
+    @property
+    def method(self) -> str:
+        """``"qr"`` or ``"eigh"`` (static: read from the shapes)."""
+        return "qr" if self.lam_pos.shape[-1] == 0 else "eigh"
 
-def spd_solve(a: jnp.ndarray, b: jnp.ndarray) -> jnp.ndarray:
-    """``a⁻¹ b`` for SPD ``a`` (..., n, n) and ``b`` (..., n, k), through :func:`cholesky_inverse_factor`."""
-    li, _ = cholesky_inverse_factor(a)
-    return mm(jnp.swapaxes(li, -1, -2), mm(li, b))
+    def lam(self, x: jnp.ndarray, block: str = "full") -> jnp.ndarray:
+        """``Λ x`` for ``x`` (6,) (``block="full"``) or (3,) (``"pos"``, ``"ori"``): task force per unit task
+        acceleration (kg, kg·m²: N and N·m per m/s² and rad/s²)."""
+        if block not in ("full", "pos", "ori"):
+            raise ValueError(f"block: expected 'full', 'pos' or 'ori', got {block!r}")
+        if self.method == "eigh":
+            return mv({"full": self.X, "pos": self.lam_pos, "ori": self.X_ori}[block], x)
+        if block == "full":
+            return _filtered(self.X, self.d, x)
+        if block == "pos":  # (R⁻¹)'s leading block is the leading block's inverse
+            return _filtered(self.X[..., :3, :3], self.d[..., :3], x)
+        return _filtered(self.X_ori, self.d[..., 3:], x)
 
+    def matrices(self) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
+        """Explicit ``(Λ_full (6, 6), Λ_pos (3, 3), Λ_ori (3, 3))``, for inspection (the controllers only
+        apply them to vectors)."""
+        def cols(block, k):
+            e = jnp.eye(k, dtype=self.J.dtype)
+            return jnp.stack([self.lam(e[i], block) for i in range(k)], -1)
 
-def _fast_inverse(a: jnp.ndarray, rtol: float, dtype_name: str):
-    """(inverse through Cholesky, ok) for symmetric ``a`` (..., n, n); ok False where a pivot is tiny or
-    the condition estimate is large (see the module doc)."""
-    a = 0.5 * (a + jnp.swapaxes(a, -1, -2))
-    n = a.shape[-1]
-    li, piv = cholesky_inverse_factor(a)
-    scale = jnp.max(jnp.abs(jnp.diagonal(a, axis1=-2, axis2=-1)), axis=-1)
-    inv = mm(jnp.swapaxes(li, -1, -2), li)
-    cond = jnp.trace(inv, axis1=-2, axis2=-1) * scale
-    ok = ((jnp.min(piv, axis=-1) > FALLBACK_PIVOT[dtype_name] * scale)
-          & (cond < (min(MAX_COND[dtype_name], 0.5 / (n * rtol)) if rtol > 0 else MAX_COND[dtype_name]))
-          & jnp.all(jnp.isfinite(inv), axis=(-2, -1)))
-    return inv, ok
+        return cols("full", 6), cols("pos", 3), cols("ori", 3)
 
 
-def gather_sizes(batch: int) -> list[int]:
-    """How many flagged matrices the batched fallback gathers for its eigen-decomposition: ``cap // 8``
-    if they fit, else ``cap = batch // 16`` (at least 8), beyond that the whole batch. The fallback's cost
-    is the gathered count; two sizes, not more, because each adds an eigen-decomposition to compile."""
-    cap = min(batch, max(8, batch // 16))
-    return [cap // 8, cap] if cap // 8 >= 8 else [cap]
-
-
-@functools.lru_cache(maxsize=None)
-def _pinv_fn(rtol: float, dtype_name: str):
-    @jax.custom_batching.custom_vmap
-    def pinv(a):
-        inv, ok = _fast_inverse(a, rtol, dtype_name)
-        return lax.cond(ok, lambda: inv, lambda: eigh_pinv(a, rtol))
-
-    @pinv.def_vmap
-    def _batched(axis_size, in_batched, a):
-        if not in_batched[0]:
-            return pinv(a), False
-        inv, ok = _fast_inverse(a, rtol, dtype_name)
-        bad = ~ok
-        n_bad = jnp.sum(bad)
-        sizes = gather_sizes(axis_size)
-
-        def few(k):
-            idx = jnp.nonzero(bad, size=k, fill_value=0)[0]
-            fix = eigh_pinv(a[idx], rtol)
-            return inv.at[idx].set(jnp.where(bad[idx][:, None, None], fix, inv[idx]))
-
-        def every():
-            return jnp.where(bad[:, None, None], eigh_pinv(a, rtol), inv)
-
-        # 0: none flagged; i + 1: the smallest gather size >= n_bad; len(sizes) + 1: all of them
-        branch = jnp.where(n_bad == 0, 0, 1 + jnp.sum(n_bad > jnp.asarray(sizes)))
-        return lax.switch(branch, [lambda: inv] + [functools.partial(few, k) for k in sizes] + [every]), True
-
-    return pinv
-
-
-def psd_pinv(a: jnp.ndarray, rtol: float, method: str = "auto") -> jnp.ndarray:
-    """Pseudo-inverse of a symmetric PSD matrix ``a`` (n, n) (= ``np.linalg.pinv(a, rtol)``); see the module doc."""
+def factor(M: jnp.ndarray, J: jnp.ndarray, rtol: float, method: str = "qr") -> TaskSpace:
+    """Factors the task space of ``M`` (n, n) (joint-space inertia, kg·m²) and ``J`` (6, n) (world-frame
+    [J_pos; J_ori]); ``rtol`` >= 0 as in the module doc (0: plain inverse, no regularisation)."""
+    if method not in METHODS:
+        raise ValueError(f"pinv_method: expected one of {METHODS}, got {method!r}")
+    L, rl = linalg.cholesky(M)
+    w = linalg.solve_lower(L, rl, J.T)  # (n, 6): a = wᵀw = J M⁻¹ Jᵀ
     if method == "eigh":
-        return eigh_pinv(a, rtol)
-    if method != "auto":
-        raise ValueError(f"pinv_method: expected 'auto' or 'eigh', got {method!r}")
-    return _pinv_fn(float(rtol), jnp.dtype(a.dtype).name)(a)
+        a = mm(w.T, w)
+        return TaskSpace(J=J, X=eigh_pinv(a, rtol), d=jnp.zeros(6, M.dtype), X_ori=eigh_pinv(a[3:, 3:], rtol),
+                         lam_pos=eigh_pinv(a[:3, :3], rtol))
+    # (at J = 0, d = 0: qr_r's floored pivots keep R finite; no max() here, it costs 10 % of the torque on CPU)
+    w2 = w * w
+    d_pos, d_ori = rtol * jnp.sum(w2[:, :3]), rtol * jnp.sum(w2[:, 3:])
+    d = jnp.stack([d_pos] * 3 + [d_ori] * 3)
+    X = linalg.upper_inverse(*linalg.qr_r(w, d))
+    X_ori = linalg.upper_inverse(*linalg.qr_r(w[:, 3:], d[3:]))
+    return TaskSpace(J=J, X=X, d=d, X_ori=X_ori, lam_pos=jnp.zeros((0, 0), M.dtype))
 
 
-class OpSpace(NamedTuple):
-    """Operational-space matrices of one arm (world-frame task space: 3 position rows, then 3 rotation)."""
-
-    lambda_full: jnp.ndarray  # (6, 6)
-    lambda_pos: jnp.ndarray  # (3, 3)
-    lambda_ori: jnp.ndarray  # (3, 3)
-    minv_jt: jnp.ndarray  # (n, 6): M^-1 J^T
-    J: jnp.ndarray  # (6, n)
+def wrench(ts: TaskSpace, force: jnp.ndarray, moment: jnp.ndarray, uncoupled: bool) -> jnp.ndarray:
+    """``[Λ_pos F, Λ_ori T]`` (``uncoupled``) or ``Λ_full [F, T]`` (6,): N, N·m from task accelerations
+    ``force`` (3,) m/s² and ``moment`` (3,) rad/s²."""
+    if uncoupled:
+        return jnp.concatenate([ts.lam(force, "pos"), ts.lam(moment, "ori")])
+    return ts.lam(jnp.concatenate([force, moment]), "full")
 
 
-def opspace(M: jnp.ndarray, J: jnp.ndarray, rtol: float, method: str = "auto") -> OpSpace:
-    """Λ_full = pinv(J M⁻¹ Jᵀ), Λ_pos / Λ_ori = pinv of its diagonal 3x3 blocks; ``M`` (n, n), ``J`` (6, n)."""
-    # M = L Lᵀ, W = L⁻¹ Jᵀ: J M⁻¹ Jᵀ = Wᵀ W (symmetric PSD by construction), M⁻¹ Jᵀ = L⁻ᵀ W.
-    li, _ = cholesky_inverse_factor(M)
-    w = mm(li, J.T)
-    minv_jt = mm(jnp.swapaxes(li, -1, -2), w)
-    a = mm(w.T, w)
-    return OpSpace(
-        lambda_full=psd_pinv(a, rtol, method),
-        lambda_pos=psd_pinv(a[:3, :3], rtol, method),
-        lambda_ori=psd_pinv(a[3:, 3:], rtol, method),
-        minv_jt=minv_jt,
-        J=J,
-    )
+def task_torque(ts: TaskSpace, force: jnp.ndarray, moment: jnp.ndarray, uncoupled: bool) -> jnp.ndarray:
+    """``Jᵀ W`` (n,) N·m with W = :func:`wrench`."""
+    return tmv(ts.J, wrench(ts, force, moment, uncoupled))
 
 
-def nullspace_torque(os: OpSpace, M, q0, q, qd, kp: float = 10.0) -> jnp.ndarray:
+def nullspace_torque(ts: TaskSpace, M, q0, q, qd, kp: float = 10.0) -> jnp.ndarray:
     """``Nᵀ M (kp (q0 - q) - 2√kp q̇)`` with ``N = I - M⁻¹ Jᵀ Λ_full J`` (robosuite's nullspace_torques).
 
-    ``M`` (n, n); ``q0``, ``q`` (n,) rad; ``qd`` (n,) rad/s; ``kp`` 1/s². Returns (n,) N·m.
+    ``M`` (n, n); ``q0``, ``q`` (n,) rad; ``qd`` (n,) rad/s; ``kp`` 1/s². Returns (n,) N·m. With
+    ``u = kp (q0 - q) - 2√kp q̇``: ``Nᵀ M u = M u - Jᵀ Λ_full (J u)`` (``J M⁻¹ M u = J u``).
     """
-    a = mv(M, kp * (q0 - q) - 2.0 * jnp.sqrt(kp) * qd)
-    # Nᵀ a = a - Jᵀ Λ_fullᵀ (M⁻¹Jᵀ)ᵀ a, without forming N.
-    return a - tmv(os.J, tmv(os.lambda_full, tmv(os.minv_jt, a)))
+    u = kp * (q0 - q) - 2.0 * jnp.sqrt(kp) * qd
+    return mv(M, u) - tmv(ts.J, ts.lam(mv(ts.J, u), "full"))
+
+
+def osc_torque(ts: TaskSpace, M, force, moment, uncoupled: bool, q0, q, qd, kp: float) -> jnp.ndarray:
+    """:func:`task_torque` + :func:`nullspace_torque` in one pass: ``Jᵀ (W - Λ_full J u) + M u`` (n,) N·m."""
+    u = kp * (q0 - q) - 2.0 * jnp.sqrt(kp) * qd
+    w = wrench(ts, force, moment, uncoupled) - ts.lam(mv(ts.J, u), "full")
+    return tmv(ts.J, w) + mv(M, u)
+
+
+def damped_solve(J: jnp.ndarray, damping: float, b: jnp.ndarray) -> jnp.ndarray:
+    """``(J Jᵀ + damping² I)⁻¹ b`` for ``J`` (k, n), ``b`` (k,): damped least squares, factored as the QR of
+    ``[Jᵀ; damping I]`` (no ``J Jᵀ`` formed, no LAPACK call)."""
+    X = linalg.upper_inverse(*linalg.qr_r(J.T, jnp.full(J.shape[0], damping**2, J.dtype)))
+    return mv(X, tmv(X, b))
+
+
+def row_space_projection(J: jnp.ndarray, v: jnp.ndarray, rtol: float) -> jnp.ndarray:
+    """``J⁺ J v`` for ``J`` (k, n), ``v`` (n,): ``v`` projected on the row space of ``J``, with ``(J Jᵀ)⁺``
+    taken as ``Λ`` of the module doc (``D = rtol · tr(J Jᵀ) I``; directions ``J`` loses drop out smoothly)."""
+    d = jnp.full(J.shape[0], rtol * jnp.sum(J * J))
+    X = linalg.upper_inverse(*linalg.qr_r(J.T, d))
+    return tmv(J, _filtered(X, d, mv(J, v)))

@@ -66,7 +66,7 @@ class OSC(base.Controller):
     uncouple_pos_ori: bool = True
     nullspace_kp: float = 10.0
     pinv_rtol: Optional[float] = None
-    pinv_method: str = "auto"
+    pinv_method: str = "qr"
     quirks: compat.Quirks = compat.ROBOSUITE
 
     @property
@@ -305,15 +305,14 @@ class OSC(base.Controller):
         v_b, w_b = arm_lib.base_velocity(self.arm, m, d)
         force = s.kp[:3] * (x_d - a.pos) + s.kd[:3] * (-(a.vel - v_b))
         moment = s.kp[3:] * e_o + s.kd[3:] * (-(a.omega - w_b))
-        rtol = self.pinv_rtol if self.pinv_rtol is not None else opspace.default_rtol(a.M.dtype)
-        ops = opspace.opspace(a.M, a.J_full, rtol, self.pinv_method)
-        if self.uncouple_pos_ori:
-            wrench = jnp.concatenate([mv(ops.lambda_pos, force), mv(ops.lambda_ori, moment)])
-        else:
-            wrench = mv(ops.lambda_full, jnp.concatenate([force, moment]))
-        tau = tmv(a.J_full, wrench) + self._compensation(a)
-        tau = tau + opspace.nullspace_torque(ops, a.M, s.q0, a.q, a.qd, self.nullspace_kp)
+        ts = opspace.factor(a.M, a.J_full, self.rtol(a.M.dtype), self.pinv_method)
+        tau = opspace.osc_torque(ts, a.M, force, moment, self.uncouple_pos_ori, s.q0, a.q, a.qd, self.nullspace_kp)
+        tau = tau + self._compensation(a)
         return base.finite_torque(tau, self._compensation(a)), s
+
+    def rtol(self, dtype) -> float:
+        """The pseudo-inverse tolerance used for ``dtype``: ``pinv_rtol`` or :func:`opspace.default_rtol`."""
+        return self.pinv_rtol if self.pinv_rtol is not None else opspace.default_rtol(dtype, self.pinv_method)
 
     # -- teleoperation / datasets ----------------------------------------------------------------
     def delta_to_abs_action(self, s: OSCState, m, d, delta, goal_update_mode: str) -> jnp.ndarray:
@@ -368,8 +367,8 @@ def make(arm: arm_lib.Arm, control_ori: bool = True, **kw) -> OSC:
         raise ValueError(f"site: {'OSC_POSE' if control_ori else 'OSC_POSITION'} needs an end-effector site")
     nullspace_kp = float(kw.pop("nullspace_kp", 10.0))
     base.check_nonneg(np.asarray([nullspace_kp]), "nullspace_kp")
-    pinv_method = kw.pop("pinv_method", "auto")
-    base.check_choice(pinv_method, ("auto", "eigh"), "pinv_method")
+    pinv_method = kw.pop("pinv_method", "qr")
+    base.check_choice(pinv_method, opspace.METHODS, "pinv_method")
     pinv_rtol = kw.pop("pinv_rtol", None)
     if pinv_rtol is not None:
         pinv_rtol = float(pinv_rtol)
