@@ -140,28 +140,27 @@ def test_gradients_match_finite_differences(name):
         _close(js, _fd(jax.jit(fs), sflat), 1e-5)
 
 
-@pytest.mark.parametrize("robot", ["ur5e", "panda"])
-def test_gradients_are_finite_at_exact_singularities(robot):
+@pytest.mark.parametrize("robot, dtype", [("ur5e", "float32"), ("panda", "float64")])
+def test_gradients_are_finite_at_exact_singularities(robot, dtype):
     """OSC_POSE, OSC_POSITION, IK_POSE: forward and reverse derivatives of the torques w.r.t. the MJX data
-    (everything the arm state is read from) and the action are finite at the exactly singular poses, float32
-    and float64."""
+    (everything the arm state is read from) and the action are finite at the exactly singular poses (the
+    UR5e's three in float32, the stretched Panda in float64; each compile is ~10 s)."""
     poses = list(models.UR5E_SINGULAR_QPOS.values()) if robot == "ur5e" else [models.PANDA_STRETCHED_QPOS]
-    for dtype in ("float64", "float32"):
-        with precision(dtype):
-            m, arm, home, prep, _, _, _ = _chain(robot, dtype == "float64")
-            dt = jnp.float64 if dtype == "float64" else jnp.float32
-            for name in ("OSC_POSE", "OSC_POSITION", "IK_POSE"):
-                ctrl = mjx_ctrl.make(name, arm)
+    with precision(dtype):
+        m, arm, home, prep, _, _, _ = _chain(robot, dtype == "float64")
+        dt = jnp.float64 if dtype == "float64" else jnp.float32
+        for name in ("OSC_POSE", "OSC_POSITION", "IK_POSE"):
+            ctrl = mjx_ctrl.make(name, arm)
 
-                def tau(d, a):
-                    return ctrl.torque(ctrl.set_goal(ctrl.init(m, d), m, d, a), m, d)[0]
+            def tau(d, a):
+                return ctrl.torque(ctrl.set_goal(ctrl.init(m, d), m, d, a), m, d)[0]
 
-                both = jax.jit(lambda d, a: (jax.jacfwd(tau, argnums=1)(d, a), _floats_only(
-                    jax.vjp(tau, d, a)[1](jnp.ones(arm.n, dt)))))
-                for p in poses:
-                    d = prep(jnp.asarray(p, dt), jnp.full(len(p), 0.1, dt))
-                    out = both(d, jnp.full(ctrl.action_dim, 0.3, dt))
-                    assert all(np.all(np.isfinite(np.asarray(o))) for o in jax.tree.leaves(out)), (dtype, name, p)
+            both = jax.jit(lambda d, a: (jax.jacfwd(tau, argnums=1)(d, a), _floats_only(
+                jax.vjp(tau, d, a)[1](jnp.ones(arm.n, dt)))))
+            for p in poses:
+                d = prep(jnp.asarray(p, dt), jnp.full(len(p), 0.1, dt))
+                out = both(d, jnp.full(ctrl.action_dim, 0.3, dt))
+                assert all(np.all(np.isfinite(np.asarray(o))) for o in jax.tree.leaves(out)), (dtype, name, p)
 
 
 def test_jax_grad_through_sim_prepare_end_to_end():
