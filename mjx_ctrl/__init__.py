@@ -18,6 +18,10 @@ from mjx_ctrl import _xla_cpu
 
 _xla_cpu.configure()
 
+from mjx_ctrl import _quiet_import  # noqa: E402
+
+_quiet_import.import_mjx()
+
 from mjx_ctrl._xla_cpu import enable_compilation_cache  # noqa: E402
 from mjx_ctrl import compat, interpolators, models, rotations  # noqa: E402
 from mjx_ctrl.arm import Arm, ArmState, read as read_arm  # noqa: E402
