@@ -374,7 +374,8 @@ def plot(result, path):
         ax.axhline(1e6 / r["run_controller_us"], ls="--", lw=0.8, color="gray")
     ax.set(xscale="log", yscale="log", xlabel="arms (B)", ylabel="arm-evals/s",
            title="controller alone (dashed: robosuite run_controller, one arm)")
-    ax.legend(fontsize=7)
+    if ax.get_legend_handles_labels()[0]:  # (rows at a single B draw no line)
+        ax.legend(fontsize=7)
     ax = axes[1]
     for scene in sorted({r["scene"] for r in result["loop"]}):
         rs = [r for r in result["loop"] if r["scene"] == scene]
@@ -386,7 +387,8 @@ def plot(result, path):
         ax.axhline(ref["OSC_POSE"]["substeps_per_s"], ls="--", lw=0.8, color="gray")
     ax.set(xscale="log", yscale="log", xlabel="worlds (B)", ylabel="physics substeps/s",
            title="closed loop, 25 substeps per policy step (dashed: robosuite Lift)")
-    ax.legend(fontsize=7)
+    if ax.get_legend_handles_labels()[0]:  # (a controller-only run has no loop rows)
+        ax.legend(fontsize=7)
     fig.suptitle(f"mjx_ctrl on {result['device']['device']}, {result['date']}")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
