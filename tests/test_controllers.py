@@ -209,6 +209,9 @@ def test_two_pandas_in_one_world():
     parent = mujoco.MjSpec()
     for i, y in enumerate((-0.4, 0.4)):
         child = mujoco.MjSpec.from_string(spec_xml)
+        for f in ("timestep", "impratio", "tolerance", "iterations", "ls_iterations", "integrator", "cone",
+                  "solver"):  # the Panda's solver settings in the world (attach would keep the parent's)
+            setattr(parent.option, f, getattr(child.option, f))
         frame = parent.worldbody.add_frame(pos=[0, y, 0])
         frame.attach_body(child.body(models.PANDA_BASE_BODY), f"a{i}_", "")
     mj = parent.compile()
