@@ -29,28 +29,11 @@ import numpy as np  # noqa: E402
 from mujoco import mjx  # noqa: E402
 
 from mjx_ctrl import arm as arm_lib  # noqa: E402
-from mjx_ctrl import models, sim, states  # noqa: E402
+from mjx_ctrl import sim, states  # noqa: E402
+from run import full_state, robot_arm  # noqa: E402  (benchmarks/run.py)
 
 NAMES = ["OSC_POSE", "OSC_POSITION", "JOINT_POSITION", "JOINT_VELOCITY", "IK_POSE"]
 COND_MAX = 1e6
-
-
-def robot(name):
-    """(mujoco model, arm) of a shipped robot."""
-    if name == "panda":
-        mj = models.panda()
-        return mj, models.panda_arms(mj)[0]
-    mj = models.ur5e()
-    return mj, mjx_ctrl.Arm.from_model(mj, site=models.UR5E_SITE, joints=models.UR5E_ARM_JOINTS,
-                                       base_site=models.UR5E_BASE_SITE)
-
-
-def full_state(mj, arm, q, qd):
-    qpos = np.tile(mj.qpos0, (len(q), 1))
-    qvel = np.zeros((len(q), mj.nv))
-    qpos[:, list(arm.qpos_idx)] = q
-    qvel[:, list(arm.dof_idx)] = qd
-    return qpos, qvel
 
 
 def torques(mj, arm, name, qpos, qvel, act, precision=None):
@@ -88,7 +71,7 @@ def task_condition(mj, arm, qpos, qvel):
 def measure(robots=("panda", "ur5e"), kinds=states.DISTRIBUTIONS, names=NAMES, batch=256, log=print):
     rows = []
     for rname in robots:
-        mj, arm = robot(rname)
+        mj, arm = robot_arm(rname)
         for kind in kinds:
             q, qd = states.for_robot(rname, kind, batch)
             qpos, qvel = full_state(mj, arm, q, qd)

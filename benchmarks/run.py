@@ -145,8 +145,8 @@ def _panda_setup(scene: str):
     return mj, arm, grip
 
 
-def _robot(robot: str):
-    """(mujoco model, arm) of a shipped arm."""
+def robot_arm(robot: str):
+    """(mujoco model, arm) of a shipped arm: ``"panda"`` or ``"ur5e"``."""
     import mjx_ctrl
     from mjx_ctrl import models
 
@@ -160,15 +160,20 @@ def _robot(robot: str):
 
 def _random_states(mj, B, seed=0, robot="panda", arm=None, distribution="home_0.2"):
     """Full (qpos (B, nq), qvel (B, nv)) with the arm's joints from ``mjx_ctrl.states`` (``distribution``)."""
-    import numpy as np
-
     from mjx_ctrl import states
 
     if arm is None:
-        arm = _robot(robot)[1]
-    q, qd = states.for_robot(robot, distribution, B, seed)
-    qpos = np.tile(mj.qpos0, (B, 1))
-    qvel = np.zeros((B, mj.nv))
+        arm = robot_arm(robot)[1]
+    return full_state(mj, arm, *states.for_robot(robot, distribution, B, seed))
+
+
+def full_state(mj, arm, q, qd):
+    """Full (qpos (B, nq), qvel (B, nv)): ``mj.qpos0`` and zero velocity with the arm's joints set to
+    ``q`` (B, n) rad, ``qd`` (B, n) rad/s."""
+    import numpy as np
+
+    qpos = np.tile(mj.qpos0, (len(q), 1))
+    qvel = np.zeros((len(q), mj.nv))
     qpos[:, list(arm.qpos_idx)] = q
     qvel[:, list(arm.dof_idx)] = qd
     return qpos, qvel
@@ -190,7 +195,7 @@ def bench_controllers(batches, names, dtypes, log, save=lambda: None, rows=None,
     for dtype in dtypes:
         jax.config.update("jax_enable_x64", dtype == "float64")
         for robot in robots:
-            mj, arm = _robot(robot)
+            mj, arm = robot_arm(robot)
             m = mjx.put_model(mj)
             d0 = mjx.make_data(m)
             bs = (robot_batches or {}).get(robot, batches)
