@@ -136,19 +136,24 @@ def task_torque(ts: TaskSpace, force: jnp.ndarray, moment: jnp.ndarray, uncouple
     return tmv(ts.J, wrench(ts, force, moment, uncoupled))
 
 
+def _posture_acceleration(q0, q, qd, kp):
+    """``kp (q0 - q) - 2√kp q̇`` (n,) rad/s²: the critically damped pull to the nullspace posture."""
+    return kp * (q0 - q) - 2.0 * jnp.sqrt(kp) * qd
+
+
 def nullspace_torque(ts: TaskSpace, M, q0, q, qd, kp: float = 10.0) -> jnp.ndarray:
     """``Nᵀ M (kp (q0 - q) - 2√kp q̇)`` with ``N = I - M⁻¹ Jᵀ Λ_full J`` (robosuite's nullspace_torques).
 
     ``M`` (n, n); ``q0``, ``q`` (n,) rad; ``qd`` (n,) rad/s; ``kp`` 1/s². Returns (n,) N·m. With
     ``u = kp (q0 - q) - 2√kp q̇``: ``Nᵀ M u = M u - Jᵀ Λ_full (J u)`` (``J M⁻¹ M u = J u``).
     """
-    u = kp * (q0 - q) - 2.0 * jnp.sqrt(kp) * qd
+    u = _posture_acceleration(q0, q, qd, kp)
     return mv(M, u) - tmv(ts.J, ts.lam(mv(ts.J, u), "full"))
 
 
 def osc_torque(ts: TaskSpace, M, force, moment, uncoupled: bool, q0, q, qd, kp: float) -> jnp.ndarray:
     """:func:`task_torque` + :func:`nullspace_torque` in one pass: ``Jᵀ (W - Λ_full J u) + M u`` (n,) N·m."""
-    u = kp * (q0 - q) - 2.0 * jnp.sqrt(kp) * qd
+    u = _posture_acceleration(q0, q, qd, kp)
     w = wrench(ts, force, moment, uncoupled) - ts.lam(mv(ts.J, u), "full")
     return tmv(ts.J, w) + mv(M, u)
 
