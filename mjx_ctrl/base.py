@@ -116,6 +116,13 @@ def select(pred: jnp.ndarray, on_true: Any, on_false: Any) -> Any:
     return jax.tree.map(lambda a, b: jnp.where(pred, a, b), on_true, on_false)
 
 
+def critical_damping(kp: jnp.ndarray, ratio=1.0) -> jnp.ndarray:
+    """``2 √kp · ratio`` (robosuite's kd), with a finite derivative at ``kp = 0`` (0 there, not ∞): a gain
+    clipped to 0 (zero derivative) times √'s derivative would otherwise make every gradient NaN."""
+    pos = kp > 0
+    return jnp.where(pos, 2.0 * jnp.sqrt(jnp.where(pos, kp, 1.0)), 0.0) * ratio
+
+
 def finite_torque(tau: jnp.ndarray, fallback: jnp.ndarray) -> jnp.ndarray:
     """Replaces non-finite entries of ``tau`` by ``fallback`` (itself made finite): NaN never reaches physics."""
     fallback = jnp.where(jnp.isfinite(fallback), fallback, 0.0)

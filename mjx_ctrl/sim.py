@@ -26,6 +26,8 @@ import jax.numpy as jnp
 import numpy as np
 from mujoco import mjx
 
+from mjx_ctrl import constraint_solve
+
 
 class Stack(NamedTuple):
     """Controllers acting in one world, with their action slices (static)."""
@@ -84,11 +86,13 @@ def _has_constraints(d: mjx.Data) -> bool:
 
 def finish(m: mjx.Model, d: mjx.Data, sensors: bool = False) -> mjx.Data:
     """The rest of ``mj_step`` after ``ctrl`` is set (robosuite's ``mj_step2``): actuation, acceleration,
-    constraint solve, integration. Euler and implicitfast integrators are supported."""
+    constraint solve, integration. Euler and implicitfast integrators are supported. The solve is MJX's,
+    with implicit derivatives (:mod:`mjx_ctrl.constraint_solve`): reverse mode passes it at any
+    ``opt.iterations``."""
     d = mjx.fwd_actuation(m, d)
     d = mjx.fwd_acceleration(m, d)
     if _has_constraints(d):
-        d = mjx.solve(m, d)
+        d = constraint_solve.solve(m, d)
         if sensors:
             d = mjx.sensor_acc(m, d)
     else:
@@ -125,6 +129,13 @@ def substep(m: mjx.Model, d: mjx.Data, stack: Stack, states: tuple, sensors: boo
     return prepare(m, d, sensors), states
 
 
+def set_goals(m: mjx.Model, d: mjx.Data, stack: Stack, states: tuple, action: jnp.ndarray) -> tuple:
+    """Every controller's ``set_goal`` with its slice of ``action`` (stack.action_dim,), on the prepared ``d``;
+    states come back in the dtypes they came in."""
+    goals = tuple(c.set_goal(s, m, d, a) for c, s, a in zip(stack.controllers, states, stack.split(action)))
+    return _same_dtypes(goals, states)
+
+
 def policy_step(
     m: mjx.Model, d: mjx.Data, stack: Stack, states: tuple, action: jnp.ndarray, substeps: int = 25,
     sensors: bool = False,
@@ -134,8 +145,7 @@ def policy_step(
     ``action`` (stack.action_dim,) in controller units; one world (``jax.vmap`` for many). Advances the
     simulation by ``substeps * m.opt.timestep`` s and returns the prepared ``(d, states)``.
     """
-    goals = tuple(c.set_goal(s, m, d, a) for c, s, a in zip(stack.controllers, states, stack.split(action)))
-    states = _same_dtypes(goals, states)
+    states = set_goals(m, d, stack, states, action)
 
     def body(carry, _):
         d_, s_ = carry

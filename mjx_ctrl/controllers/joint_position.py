@@ -98,12 +98,12 @@ class JointPosition(base.Controller):
         if self.impedance_mode == "variable":
             dr, kp, delta = action[:n], action[n : 2 * n], action[2 * n :]
             kp = jnp.clip(kp, jnp.asarray(self.kp_min), jnp.asarray(self.kp_max))
-            kd = 2.0 * jnp.sqrt(kp) * jnp.clip(dr, jnp.asarray(self.damping_ratio_min), jnp.asarray(self.damping_ratio_max))
+            kd = base.critical_damping(kp, jnp.clip(dr, jnp.asarray(self.damping_ratio_min), jnp.asarray(self.damping_ratio_max)))
             s = s._replace(kp=kp, kd=kd)
         elif self.impedance_mode == "variable_kp":
             kp, delta = action[:n], action[n:]
             kp = jnp.clip(kp, jnp.asarray(self.kp_min), jnp.asarray(self.kp_max))
-            s = s._replace(kp=kp, kd=2.0 * jnp.sqrt(kp))
+            s = s._replace(kp=kp, kd=base.critical_damping(kp))
         else:
             delta = action
         if self.input_type == "delta":

@@ -42,6 +42,7 @@ class OSCState(NamedTuple):
     interp_pos: interpolators.InterpState
     interp_ori: interpolators.InterpState
     ori_ref: jnp.ndarray  # (3, 3) world EE rotation at the last set_goal (robosuite's ori_ref)
+    nullspace_kp: jnp.ndarray  # () nullspace posture stiffness (1/s²; damping 2√kp)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -213,11 +214,13 @@ class OSC(base.Controller):
         return self.reset_goal(s, m, d, "achieved")
 
     # -- the three core functions -------------------------------------------------------------
-    def init(self, m, d, kp=None, damping_ratio=None, q0=None, goal_update_mode: str = "achieved") -> OSCState:
+    def init(self, m, d, kp=None, damping_ratio=None, q0=None, goal_update_mode: str = "achieved",
+             nullspace_kp=None) -> OSCState:
         """Controller state at the current arm configuration (robosuite: construction + ``reset_goal``).
 
-        ``kp`` (6,) / ``damping_ratio`` (6,) override the configured gains (may be traced: per-arm gains
-        under vmap); ``q0`` (n,) overrides the nullspace target (default: the current joint positions).
+        ``kp`` (6,) / ``damping_ratio`` (6,) / ``nullspace_kp`` () override the configured gains (may be
+        traced: per-arm gains under vmap, differentiable); ``q0`` (n,) overrides the nullspace target
+        (default: the current joint positions).
         """
         a = arm_lib.read(self.arm, m, d)
         dt = d.qpos.dtype
@@ -230,7 +233,7 @@ class OSC(base.Controller):
             goal_pos=z3,
             goal_ori=jnp.eye(3, dtype=dt),
             kp=kp,
-            kd=2.0 * jnp.sqrt(kp) * dr,
+            kd=base.critical_damping(kp, dr),
             q0=a.q if q0 is None else jnp.asarray(q0, dt),
             origin_pos=z3,
             origin_ori=jnp.eye(3, dtype=dt),
@@ -238,6 +241,7 @@ class OSC(base.Controller):
             interp_pos=interpolators.init(z3),
             interp_ori=interpolators.init(z3 if ori_dim == 3 else ident_q),
             ori_ref=a.rot,
+            nullspace_kp=jnp.asarray(self.nullspace_kp if nullspace_kp is None else nullspace_kp, dt),
         )
         return self.reset_goal(s, m, d, goal_update_mode)
 
@@ -252,12 +256,12 @@ class OSC(base.Controller):
         if self.impedance_mode == "variable":
             dr, kp, pose = action[:6], action[6:12], action[12:]
             kp = jnp.clip(kp, jnp.asarray(self.kp_min), jnp.asarray(self.kp_max))
-            kd = 2.0 * jnp.sqrt(kp) * jnp.clip(dr, jnp.asarray(self.damping_ratio_min), jnp.asarray(self.damping_ratio_max))
+            kd = base.critical_damping(kp, jnp.clip(dr, jnp.asarray(self.damping_ratio_min), jnp.asarray(self.damping_ratio_max)))
             s = s._replace(kp=kp, kd=kd)
         elif self.impedance_mode == "variable_kp":
             kp, pose = action[:6], action[6:]
             kp = jnp.clip(kp, jnp.asarray(self.kp_min), jnp.asarray(self.kp_max))
-            s = s._replace(kp=kp, kd=2.0 * jnp.sqrt(kp))
+            s = s._replace(kp=kp, kd=base.critical_damping(kp))
         else:
             pose = action
         if self.input_type == "delta":
@@ -306,7 +310,7 @@ class OSC(base.Controller):
         force = s.kp[:3] * (x_d - a.pos) + s.kd[:3] * (-(a.vel - v_b))
         moment = s.kp[3:] * e_o + s.kd[3:] * (-(a.omega - w_b))
         ts = opspace.factor(a.M, a.J_full, self.rtol(a.M.dtype), self.pinv_method)
-        tau = opspace.osc_torque(ts, a.M, force, moment, self.uncouple_pos_ori, s.q0, a.q, a.qd, self.nullspace_kp)
+        tau = opspace.osc_torque(ts, a.M, force, moment, self.uncouple_pos_ori, s.q0, a.q, a.qd, s.nullspace_kp)
         tau = tau + self._compensation(a)
         return base.finite_torque(tau, self._compensation(a)), s
 

@@ -1,0 +1,154 @@
+"""Cost of a gradient through the controlled loop: time and memory against the forward rollout.
+
+    python benchmarks/gradients.py                          # B=1024 Panda arms, 100 policy steps, nested checkpoints
+    python benchmarks/gradients.py --checkpoint nested policy_step none --steps 10
+
+The task: OSC_POSE (absolute input, the shipped Panda with its gripper) tracks one random target pose per
+arm for ``--steps`` policy steps of 25 substeps; the loss is the mean squared end-effector position error
+over the policy steps plus a torque penalty. The gradient is ``jax.value_and_grad`` of that loss w.r.t.
+every arm's ``kp`` (6,), ``damping_ratio`` (6,) and target actions (steps, 7), vmapped over arms.
+
+Each checkpoint mode runs in its own process, so ``peak RSS`` is that mode's own (compile included);
+``XLA temp`` is the compiled program's scratch memory (``memory_analysis``), known before running.
+Prints a table; ``--json`` writes the rows.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+def _setup(batch: int, steps: int, substeps: int, dtype: str, checkpoint):
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+    from mujoco import mjx
+
+    import mjx_ctrl
+    from mjx_ctrl import differentiable, models, sim
+
+    if dtype == "float64":
+        jax.config.update("jax_enable_x64", True)
+    mj = models.panda()
+    arm, grip = models.panda_arms(mj)
+    m = mjx.put_model(mj)
+    ctrl = mjx_ctrl.make("OSC_POSE", arm, input_type="absolute", input_ref_frame="world")
+    g = mjx_ctrl.make("GRIP", grip)
+    stack = sim.Stack.of(ctrl, g)
+    rng = np.random.default_rng(0)
+    q = np.tile(np.asarray(mj.qpos0), (batch, 1))
+    q[:, np.asarray(arm.qpos_idx)] = np.asarray(models.PANDA_INIT_QPOS) + rng.normal(0, 0.2, (batch, arm.n))
+    d0 = jax.vmap(lambda q: sim.prepare(m, mjx.make_data(m).replace(qpos=q)))(jnp.asarray(q))
+    ee0 = np.asarray(d0.site_xpos[:, arm.site_id])
+    target = ee0 + rng.uniform(-0.15, 0.15, ee0.shape)
+    rot0 = np.asarray(d0.site_xmat[:, arm.site_id]).reshape(batch, 3, 3)
+    aa = jax.vmap(mjx_ctrl.rotations.mat_to_axis_angle)(jnp.asarray(rot0))
+    act = jnp.concatenate([jnp.asarray(target), jnp.asarray(aa), jnp.zeros((batch, 1))], -1)
+    actions = jnp.repeat(act[:, None], steps, axis=1)
+    params = dict(kp=jnp.full((batch, 6), 150.0), damping_ratio=jnp.ones((batch, 6)), actions=actions)
+    params = jax.tree.map(lambda x: x.astype(d0.qpos.dtype), params)
+    target = jnp.asarray(target, d0.qpos.dtype)
+
+    def one(p, d, tgt):
+        states = (ctrl.init(m, d, kp=p["kp"], damping_ratio=p["damping_ratio"]), g.init(m, d))
+        obs = lambda m_, d_: (d_.site_xpos[arm.site_id], d_.ctrl[np.asarray(arm.actuator_idx)])  # noqa: E731
+        if checkpoint == "none":
+            _, _, (x, u) = sim.rollout(m, d, stack, states, p["actions"], substeps, observe=obs)
+        else:
+            _, _, (x, u) = differentiable.rollout(m, d, stack, states, p["actions"], substeps, observe=obs,
+                                                  checkpoint=checkpoint)
+        return jnp.mean(jnp.sum((x - tgt) ** 2, -1)) + 1e-6 * jnp.mean(jnp.sum(u ** 2, -1))
+
+    def loss(p):
+        return jnp.mean(jax.vmap(one)(p, d0, target))
+
+    return jax, params, loss
+
+
+def run_one(a) -> dict:
+    jax, params, loss = _setup(a.batch, a.steps, a.substeps, a.dtype, a.checkpoint)
+    row = dict(checkpoint=a.checkpoint, batch=a.batch, steps=a.steps, substeps=a.substeps, dtype=a.dtype)
+    t = time.perf_counter()
+    fwd = jax.jit(loss).lower(params).compile()
+    row["compile_forward_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    vg = jax.jit(jax.value_and_grad(loss)).lower(params).compile()
+    row["compile_grad_s"] = time.perf_counter() - t
+    try:
+        row["xla_temp_gib"] = vg.memory_analysis().temp_size_in_bytes / 2**30
+    except Exception:  # memory_analysis is not on every backend
+        row["xla_temp_gib"] = None
+    if a.compile_only:
+        return row
+    jax.block_until_ready(fwd(params))
+    ts = []
+    for _ in range(a.repeats):
+        t = time.perf_counter()
+        jax.block_until_ready(fwd(params))
+        ts.append(time.perf_counter() - t)
+    row["forward_s"] = min(ts)
+    ts = []
+    for _ in range(a.repeats):
+        t = time.perf_counter()
+        val, grad = vg(params)
+        jax.block_until_ready(grad)
+        ts.append(time.perf_counter() - t)
+    row["grad_s"] = min(ts)
+    row["ratio"] = row["grad_s"] / row["forward_s"]
+    row["finite"] = bool(all(bool(jax.numpy.all(jax.numpy.isfinite(x))) for x in jax.tree.leaves(grad)))
+    row["peak_rss_gib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
+    row["device"] = str(jax.devices()[0].device_kind)
+    row["jax"] = jax.__version__
+    return row
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--batch", type=int, default=1024)
+    p.add_argument("--steps", type=int, default=100, help="policy steps")
+    p.add_argument("--substeps", type=int, default=25)
+    p.add_argument("--dtype", default="float32", choices=["float32", "float64"])
+    p.add_argument("--checkpoint", nargs="+", default=["nested"],
+                   choices=["nested", "policy_step", "substep", "none"])
+    p.add_argument("--repeats", type=int, default=1)
+    p.add_argument("--compile-only", action="store_true", help="compile and report XLA temp memory only")
+    p.add_argument("--json", default=None)
+    p.add_argument("--one", action="store_true", help=argparse.SUPPRESS)
+    a = p.parse_args()
+    if a.one:
+        a.checkpoint = a.checkpoint[0]
+        print("ROW " + json.dumps(run_one(a)), flush=True)
+        return
+    rows = []
+    for mode in a.checkpoint:
+        cmd = [sys.executable, __file__, "--one", "--checkpoint", mode] + sum(
+            ([f"--{k}", str(getattr(a, k))] for k in ("batch", "steps", "substeps", "dtype", "repeats")), [])
+        if a.compile_only:
+            cmd.append("--compile-only")
+        out = subprocess.run(cmd, capture_output=True, text=True)
+        row = next((json.loads(l[4:]) for l in out.stdout.splitlines() if l.startswith("ROW ")), None)
+        if row is None:
+            row = dict(checkpoint=mode, error=(out.stderr.strip().splitlines() or ["?"])[-1])
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+    keys = ["checkpoint", "batch", "steps", "dtype", "compile_forward_s", "compile_grad_s", "forward_s", "grad_s",
+            "ratio", "xla_temp_gib", "peak_rss_gib", "finite"]
+    print("| " + " | ".join(keys) + " |\n|" + "---|" * len(keys))
+    for r in rows:
+        print("| " + " | ".join(f"{r[k]:.3g}" if isinstance(r.get(k), float) else str(r.get(k, "")) for k in keys) + " |")
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(dict(rows=rows, machine=platform.processor() or platform.machine()), f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
