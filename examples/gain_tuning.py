@@ -21,6 +21,8 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import jax  # noqa: E402
+
+jax.config.update("jax_enable_x64", True)  # float64: see tracking.py
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 import optax  # noqa: E402
@@ -34,7 +36,7 @@ def run(arms=1024, steps=10, substeps=25, iters=30, lr=0.1, seed=0, log=print) -
     vg, _ = tracking.problem(arms, steps, substeps)
     train = tracking.random_batch(arms, steps, seed)
     test = tracking.random_batch(arms, steps, seed + 1)
-    w = jnp.asarray([1.0, TORQUE_WEIGHT, 0.0], jnp.float32)
+    w = jnp.asarray(np.array([1.0, TORQUE_WEIGHT, 0.0]))
     train["weights"], test["weights"] = w, w
     theta = tracking.nominal_theta()
     gains = ("log_kp", "log_damping_ratio")

@@ -5,11 +5,12 @@ pose for T policy steps of S substeps, from their own initial joints. One functi
 
     theta = {log_kp (6,), log_damping_ratio (6,), log_mass_scale (7,), log_damping_scale (7,)}
     batch = {q0 (B, 7) rad, target (B, 7) [pos m, axis-angle rad, grip], q_rec (B, T, 7) rad,
-             tau_rec (B, T, 7) N·m, weights (3,) [tracking, torque, fit]}
+             qd_rec (B, T, 7) rad/s, tau_rec (B, T, 7) N·m, weights (3,) [tracking, torque, fit]}
 
-returns ``loss = w0 · mean |x - x_target|² (m²) + w1 · mean |τ|² + w2 · (mean |q - q_rec|² + 1e-4 mean |τ - τ_rec|²)``
-and the trajectories ``(x (B, T, 3), q (B, T, 7), tau (B, T, 7))`` (after each policy step; τ is the arm's
-applied torque). The link masses (bodies of joints 1-7) and the arm joints' damping are the nominal model's
+returns ``loss = w0 · mean |x - x_target|² (m²) + w1 · mean |τ|² + w2 · fit`` with
+``fit = mean |q - q_rec|² + 1e-2 mean |q̇ - q̇_rec|² + 1e-4 mean |τ - τ_rec|²``, and the trajectories
+``(x (B, T, 3), q (B, T, 7), qd (B, T, 7), tau (B, T, 7))`` after each policy step (τ: the arm's applied
+torque). Float64 under ``jax_enable_x64`` (the examples set it: identification resolves small effects). The link masses (bodies of joints 1-7) and the arm joints' damping are the nominal model's
 times ``exp(log_*_scale)``. Gains are shared by all arms (one gain set to tune); :func:`problem` jits
 ``value_and_grad`` of it once for a (B, T, S), so both examples reuse one compile.
 """
@@ -37,40 +38,61 @@ def problem(B: int, T: int, S: int = 25):
     stack = sim.Stack.of(ctrl, mjx_ctrl.make("GRIP", grip))
     qi, di, ai = (np.asarray(x) for x in (arm.qpos_idx, arm.dof_idx, arm.actuator_idx))
     links = np.asarray([mj.joint(j).bodyid[0] for j in arm.joints])
-    d_home = mjx.make_data(m0).replace(qpos=jnp.asarray(mj.qpos0, jnp.float32))
+    d_home = mjx.make_data(m0).replace(qpos=jnp.asarray(mj.qpos0))
 
     def model(theta):
-        mass = m0.body_mass.at[links].multiply(jnp.exp(theta["log_mass_scale"]))
-        damp = m0.dof_damping.at[di].multiply(jnp.exp(theta["log_damping_scale"]))
+        mass = m0.body_mass.at[links].set(m0.body_mass[links] * jnp.exp(theta["log_mass_scale"]))
+        damp = m0.dof_damping.at[di].set(m0.dof_damping[di] * jnp.exp(theta["log_damping_scale"]))
         return differentiable.with_params(m0, body_mass=mass, dof_damping=damp)
 
-    def arm_loss(theta, m, q0, target, q_rec, tau_rec, w):
+    def arm_loss(theta, m, q0, target, q_rec, qd_rec, tau_rec, w):
         d = d_home.replace(qpos=d_home.qpos.at[qi].set(q0))
         d, (_, gs) = sim.init(m, d, stack)
         s = ctrl.init(m, d, kp=jnp.exp(theta["log_kp"]), damping_ratio=jnp.exp(theta["log_damping_ratio"]))
-        obs = lambda m_, d_: (d_.site_xpos[arm.site_id], d_.qpos[qi], d_.ctrl[ai])  # noqa: E731
+        obs = lambda m_, d_: (d_.site_xpos[arm.site_id], d_.qpos[qi], d_.qvel[di], d_.ctrl[ai])  # noqa: E731
         actions = jnp.broadcast_to(target, (T, target.shape[0]))
-        _, _, (x, q, tau) = differentiable.rollout(m, d, stack, (s, gs), actions, S, observe=obs)
+        _, _, (x, q, qd, tau) = differentiable.rollout(m, d, stack, (s, gs), actions, S, observe=obs)
         track = jnp.mean(jnp.sum((x - target[:3]) ** 2, -1))
         effort = jnp.mean(jnp.sum(tau ** 2, -1))
-        fit = jnp.mean(jnp.sum((q - q_rec) ** 2, -1)) + 1e-4 * jnp.mean(jnp.sum((tau - tau_rec) ** 2, -1))
-        return w[0] * track + w[1] * effort + w[2] * fit, (x, q, tau)
+        fit = (jnp.mean(jnp.sum((q - q_rec) ** 2, -1)) + 1e-2 * jnp.mean(jnp.sum((qd - qd_rec) ** 2, -1))
+               + 1e-4 * jnp.mean(jnp.sum((tau - tau_rec) ** 2, -1)))
+        return w[0] * track + w[1] * effort + w[2] * fit, (x, q, qd, tau)
 
     def objective(theta, batch):
         m = model(theta)
-        per, aux = jax.vmap(arm_loss, in_axes=(None, None, 0, 0, 0, 0, None))(
-            theta, m, batch["q0"], batch["target"], batch["q_rec"], batch["tau_rec"], batch["weights"])
+        per, aux = jax.vmap(arm_loss, in_axes=(None, None, 0, 0, 0, 0, 0, None))(
+            theta, m, batch["q0"], batch["target"], batch["q_rec"], batch["qd_rec"], batch["tau_rec"],
+            batch["weights"])
         return jnp.mean(per), aux
 
-    helpers = dict(mj=mj, arm=arm, links=links, m0=m0, dof_idx=di)
+    def residuals(theta, batch):
+        """The fit term as a residual vector (its squared norm / (B·T) is ``fit``), for Gauss-Newton."""
+        m = model(theta)
+
+        def one(q0, target, q_rec, qd_rec, tau_rec):
+            _, (x, q, qd, tau) = arm_loss(theta, m, q0, target, q_rec, qd_rec, tau_rec, jnp.zeros(3))
+            return jnp.concatenate([(q - q_rec).ravel(), 0.1 * (qd - qd_rec).ravel(), 1e-2 * (tau - tau_rec).ravel()])
+
+        r = jax.vmap(one)(batch["q0"], batch["target"], batch["q_rec"], batch["qd_rec"], batch["tau_rec"])
+        return r.ravel() / np.sqrt(B * T)
+
+    def model_jacobian(theta, batch):
+        """``(r, ∂r/∂[log_mass_scale, log_damping_scale])``: (R,), (R, 14), by forward mode (14 tangents)."""
+        def f(x):
+            return residuals(dict(theta, log_mass_scale=x[:7], log_damping_scale=x[7:]), batch)
+
+        x = jnp.concatenate([theta["log_mass_scale"], theta["log_damping_scale"]])
+        return f(x), jax.jacfwd(f)(x)
+
+    helpers = dict(mj=mj, arm=arm, links=links, m0=m0, dof_idx=di, model_jacobian=jax.jit(model_jacobian))
     return jax.jit(jax.value_and_grad(objective, has_aux=True)), helpers
 
 
 def nominal_theta(kp=150.0, damping_ratio=1.0) -> dict:
     """The shipped gains (robosuite's OSC defaults) and the nominal model (scales 1)."""
-    return dict(log_kp=jnp.full(6, np.log(kp), jnp.float32),
-                log_damping_ratio=jnp.full(6, np.log(damping_ratio), jnp.float32),
-                log_mass_scale=jnp.zeros(7, jnp.float32), log_damping_scale=jnp.zeros(7, jnp.float32))
+    return dict(log_kp=jnp.asarray(np.full(6, np.log(kp))),
+                log_damping_ratio=jnp.asarray(np.full(6, np.log(damping_ratio))),
+                log_mass_scale=jnp.asarray(np.zeros(7)), log_damping_scale=jnp.asarray(np.zeros(7)))
 
 
 def random_batch(B: int, T: int, seed: int = 0, reach: float = 0.15) -> dict:
@@ -90,6 +112,6 @@ def random_batch(B: int, T: int, seed: int = 0, reach: float = 0.15) -> dict:
         mujoco.mj_kinematics(mj, dm)
         target[b, :3] = dm.site_xpos[arm.site_id] + rng.uniform(-reach, reach, 3)
         target[b, 3:6] = np.asarray(mjx_ctrl.rotations.mat_to_axis_angle(jnp.asarray(dm.site_xmat[arm.site_id].reshape(3, 3))))
-    f = lambda x: jnp.asarray(x, jnp.float32)  # noqa: E731
-    return dict(q0=f(q0), target=f(target), q_rec=jnp.zeros((B, T, 7), jnp.float32),
-                tau_rec=jnp.zeros((B, T, 7), jnp.float32), weights=f([1.0, 0.0, 0.0]))
+    z = jnp.asarray(np.zeros((B, T, 7)))
+    return dict(q0=jnp.asarray(q0), target=jnp.asarray(target), q_rec=z, qd_rec=z, tau_rec=z,
+                weights=jnp.asarray(np.array([1.0, 0.0, 0.0])))
