@@ -27,7 +27,7 @@ def _demo(args) -> int:
     from mujoco import mjx
 
     import mjx_ctrl
-    from mjx_ctrl import models, rotations, sharding, sim
+    from mjx_ctrl import models, progress, rotations, sharding, sim
 
     if args.x64:
         jax.config.update("jax_enable_x64", True)
@@ -84,9 +84,10 @@ def _demo(args) -> int:
           f"{mj.opt.timestep * 1e3:.0f} ms, {sharding.size(msh)} {jax.devices()[0].platform} device(s), "
           f"{d0.qpos.dtype}")
     t0 = time.time()
-    d, states = reset()
-    d, states, _ = step(d, states, target_pos, target_rot)  # compiles; the timed run starts from reset
-    jax.block_until_ready(d.qpos)
+    with progress.Status("compiling the reset and one policy step (XLA, first call)"):
+        d, states = reset()
+        d, states, _ = step(d, states, target_pos, target_rot)  # compiles; the timed run starts from reset
+        jax.block_until_ready(d.qpos)
     t_compile = time.time() - t0
     d, states = reset()
     jax.block_until_ready(d.qpos)
@@ -226,10 +227,11 @@ def _evaluate(args) -> int:
     _compile_cache(args)
     import json
 
-    from mjx_ctrl import train
+    from mjx_ctrl import progress, train
 
-    stats = train.evaluate(args.dir, num_episodes=args.episodes, seed=args.seed,
-                           deterministic=not args.stochastic, devices=args.devices)
+    with progress.Status(f"evaluating {args.dir}: compiling and running {args.episodes or 'the preset'} episodes"):
+        stats = train.evaluate(args.dir, num_episodes=args.episodes, seed=args.seed,
+                               deterministic=not args.stochastic, devices=args.devices)
     print(f"{args.dir}: success rate {stats['success_rate']:.1%} (at the last step {stats['final_success_rate']:.1%}),"
           f" return {stats['return_mean']:.3f} ± {stats['return_std']:.3f} over {stats['episodes']} episodes")
     if args.json:

@@ -35,7 +35,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mjx_ctrl import envs, models
+from mjx_ctrl import envs, models, progress as progress_lib
 from mjx_ctrl.envs import _brax_compat
 
 _brax_compat.install()
@@ -298,6 +298,7 @@ def train(
     eval_key = [jax.random.PRNGKey(int(ppo_kw.get("seed", 0)) + 12345)]
 
     latest: Dict[str, Any] = {}
+    status: Dict[str, Any] = {}  # the status line shown while XLA compiles (progress="print")
 
     def policy_params_fn(step, make_policy, params):  # called at step 0 and after every training chunk
         if "fn" not in evaluator:
@@ -310,11 +311,16 @@ def train(
         if step > 0 or not resume:  # a resumed run's step 0 is the previous run's last eval
             history.append(entry)
         if step == 0 and shower is not None:  # later entries are shown with their training metrics
+            status.get("s") and status["s"].stop()
             shower(step0, entry)
+            if progress == "print":
+                status["s"] = progress_lib.Status("compiling the PPO training step, then the first training chunk")
+                status["s"].__enter__()
         latest.update(make_policy=make_policy, params=params, step=int(step))
         if out_dir is not None:
             _save_checkpoint(out_dir, cfg, params, history)
         if time_limit_s is not None and step > 0 and time.time() - t0 > time_limit_s:
+            status.get("s") and status["s"].stop()
             if shower is not None:
                 shower(step0 + int(step), history[-1])
             raise _TimeUp()
@@ -324,6 +330,7 @@ def train(
         if entry is None:
             return
         entry.update({k: v for k, v in _scalar_metrics(metrics).items() if not k.startswith("eval/")})
+        status.get("s") and status["s"].stop()
         if shower is not None:
             shower(step0 + int(step), entry)
 
@@ -334,6 +341,9 @@ def train(
               f"{ppo_kw['num_timesteps']:,} steps, {len(devices)} device(s) {devices}"
               + (f", resuming at step {step0:,}" if resume else ""), flush=True)
     notes = []
+    if progress == "print":
+        status["s"] = progress_lib.Status("compiling the environment reset and the evaluation (XLA, first call)")
+        status["s"].__enter__()
     try:
         make_policy, params, _ = ppo.train(
             environment=env,
@@ -354,6 +364,8 @@ def train(
         notes.append(f"stopped by time_limit_s={time_limit_s} at step {latest['step']:,} "
                      f"(of {ppo_kw['num_timesteps']:,})")
         print(notes[-1], flush=True)
+    finally:
+        status.get("s") and status["s"].stop("stopped")
     train_time = time.time() - t0
     result = TrainResult(env=env, config=cfg, params=params, make_policy=make_policy, history=history,
                          train_time=train_time, out_dir=out_dir, notes=notes, devices=[str(d) for d in devices])
