@@ -197,3 +197,14 @@ def test_float32_goal_rounding_differentiates_as_the_identity():
             outs.append(np.asarray(jax.jit(jax.jacfwd(
                 lambda a: ctrl.torque(ctrl.set_goal(ctrl.init(m, d), m, d, a), m, d)[0]))(a)))
         np.testing.assert_allclose(outs[0], outs[1], rtol=1e-5, atol=1e-5 * np.abs(outs[1]).max())
+
+
+def test_critical_damping_has_a_finite_derivative_at_zero_stiffness():
+    """kd = 2√kp·ζ (robosuite's) with d kd / d kp finite at kp = 0: a variable-impedance kp clipped to its
+    lower limit 0 (clip's derivative 0) times √'s infinite slope would make the gradient NaN."""
+    from mjx_ctrl import base
+
+    kp = jnp.asarray([0.0, 4.0, 150.0])
+    np.testing.assert_allclose(base.critical_damping(kp, 0.5), 2 * np.sqrt(np.asarray(kp)) * 0.5)
+    g = jax.grad(lambda a: jnp.sum(base.critical_damping(jnp.clip(a, 0.0, 300.0), 1.0)))(jnp.asarray([-1.0, 4.0, 0.0]))
+    assert np.all(np.isfinite(np.asarray(g))) and float(g[1]) == pytest.approx(1 / 2.0)
