@@ -12,8 +12,6 @@ and its gradient, the same compiled function, so the same wall clock). Both are 
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
 import sys
 import time
@@ -102,21 +100,7 @@ def plot(out, path):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--arms", type=int, default=1024)
-    p.add_argument("--steps", type=int, default=10)
-    p.add_argument("--substeps", type=int, default=25)
-    p.add_argument("--iters", type=int, default=30)
-    p.add_argument("--lr", type=float, default=0.1)
-    p.add_argument("--plot", default="gain_tuning.png")
-    p.add_argument("--json", default=None)
-    a = p.parse_args(argv)
-    out = run(a.arms, a.steps, a.substeps, a.iters, a.lr)
-    plot(out, a.plot)
-    if a.json:
-        with open(a.json, "w") as f:
-            json.dump(out, f, indent=1)
-    return out
+    return tracking.example_main(argv, __doc__, run, plot, arms=1024, iters=30, plot_name="gain_tuning.png", lr=0.1)
 
 
 if __name__ == "__main__":

@@ -5,8 +5,9 @@ recorded controlled trajectories.
     python examples/system_id.py --arms 4 --steps 3 --iters 20 --plot sysid.png
 
 The "true" arm: the shipped Panda with its 7 link masses scaled by U(0.8, 1.25) and its 7 joint dampings by
-U(0.5, 2). It runs OSC_POSE to random targets (``tracking.py``) and we record the joint positions and the
-applied torques after every policy step (noiseless). Link 1's mass is not identifiable (see IDENTIFIABLE). Starting from the nominal model,
+U(0.5, 2). It runs OSC_POSE to random targets (``tracking.py``) and we record the joint positions, velocities and
+applied torques after every policy step (noiseless). Link 1's mass is not identifiable (see IDENTIFIABLE).
+Starting from the nominal model,
 Levenberg-Marquardt on the 14 log-scales minimises the mismatch of joints, velocities and torques of the
 same controlled rollouts; its Jacobian (residuals × 14) comes from forward mode through the rollout
 (``jax.jacfwd``: 14 tangents, cheaper than 14 reverse passes).
@@ -14,8 +15,6 @@ same controlled rollouts; its Jacobian (residuals × 14) comes from forward mode
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
 import sys
 import time
@@ -118,20 +117,7 @@ def plot(out, path):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--arms", type=int, default=16)
-    p.add_argument("--steps", type=int, default=10)
-    p.add_argument("--substeps", type=int, default=25)
-    p.add_argument("--iters", type=int, default=20)
-    p.add_argument("--plot", default="system_id.png")
-    p.add_argument("--json", default=None)
-    a = p.parse_args(argv)
-    out = run(a.arms, a.steps, a.substeps, a.iters)
-    plot(out, a.plot)
-    if a.json:
-        with open(a.json, "w") as f:
-            json.dump(out, f, indent=1)
-    return out
+    return tracking.example_main(argv, __doc__, run, plot, arms=16, iters=20, plot_name="system_id.png")
 
 
 if __name__ == "__main__":

@@ -17,7 +17,9 @@ times ``exp(log_*_scale)``. Gains are shared by all arms (one gain set to tune);
 
 from __future__ import annotations
 
+import argparse
 import functools
+import json
 
 import jax
 import jax.numpy as jnp
@@ -115,3 +117,23 @@ def random_batch(B: int, T: int, seed: int = 0, reach: float = 0.15) -> dict:
     z = jnp.asarray(np.zeros((B, T, 7)))
     return dict(q0=jnp.asarray(q0), target=jnp.asarray(target), q_rec=z, qd_rec=z, tau_rec=z,
                 weights=jnp.asarray(np.array([1.0, 0.0, 0.0])))
+
+
+def example_main(argv, doc: str, run, plot, *, arms: int, iters: int, plot_name: str, lr=None) -> dict:
+    """The examples' command line: sizes, ``--plot`` PNG, ``--json`` results; returns ``run``'s results."""
+    p = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--arms", type=int, default=arms)
+    p.add_argument("--steps", type=int, default=10, help="policy steps")
+    p.add_argument("--substeps", type=int, default=25)
+    p.add_argument("--iters", type=int, default=iters)
+    if lr is not None:
+        p.add_argument("--lr", type=float, default=lr)
+    p.add_argument("--plot", default=plot_name)
+    p.add_argument("--json", default=None)
+    a = p.parse_args(argv)
+    out = run(a.arms, a.steps, a.substeps, a.iters, **({"lr": a.lr} if lr is not None else {}))
+    plot(out, a.plot)
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(out, f, indent=1)
+    return out
