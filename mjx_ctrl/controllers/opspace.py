@@ -33,7 +33,7 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
-from mjx_ctrl import linalg
+from mjx_ctrl import base, linalg
 from mjx_ctrl.linalg import mm, mv, tmv
 
 METHODS = ("qr", "eigh")
@@ -138,8 +138,7 @@ def task_torque(ts: TaskSpace, force: jnp.ndarray, moment: jnp.ndarray, uncouple
 
 def _posture_acceleration(q0, q, qd, kp):
     """``kp (q0 - q) - 2√kp q̇`` (n,) rad/s²: the critically damped pull to the nullspace posture."""
-    pos = kp > 0  # √'s derivative at 0 is infinite: 0 there instead
-    return kp * (q0 - q) - jnp.where(pos, 2.0 * jnp.sqrt(jnp.where(pos, kp, 1.0)), 0.0) * qd
+    return kp * (q0 - q) - base.critical_damping(kp) * qd
 
 
 def nullspace_torque(ts: TaskSpace, M, q0, q, qd, kp: float = 10.0) -> jnp.ndarray:
