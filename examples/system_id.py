@@ -68,14 +68,20 @@ def run(arms=16, steps=10, substeps=25, iters=20, seed=0, log=print) -> dict:
         if cost < 1e-24:
             break
         A, b = J.T @ J, J.T @ r
+        converged = False
         for _ in range(10):  # Levenberg-Marquardt: raise the damping until the fit improves
             step = -np.linalg.solve(A + lam * np.diag(np.diag(A) + 1e-12), b)
+            if np.linalg.norm(step) < 1e-10 * (1.0 + np.linalg.norm(x)):  # at the fit's floor: stop
+                converged = True
+                break
             rn, Jn = (np.asarray(a) for a in jac(dict(theta, **split(x + step)), batch))
             if np.all(np.isfinite(rn)) and float(rn @ rn) < cost:
                 x, r, J, lam = x + step, rn, Jn, max(lam / 10, 1e-9)
                 break
             lam *= 10
         else:
+            break
+        if converged:
             break
     x = split(x)
     m0 = h["m0"]
