@@ -3,8 +3,9 @@
 ``panda_cube.xml`` must load on its own (``MjModel.from_xml_path``), so it carries a copy of the
 robot. The copied regions are delimited by ``<!-- panda.xml:NAME:begin ... -->`` /
 ``<!-- panda.xml:NAME:end -->`` lines, NAME one of ``option``, ``default`` (the robot's default
-classes), ``worldbody`` (the ``robot0_base`` subtree, base moved to ``PANDA_CUBE_BASE_POS``) and
-``actuator``. Everything outside the markers (table, cube, contact pairs, keyframe) is the scene's own.
+classes), ``worldbody`` (the ``robot0_base`` subtree, base moved to ``PANDA_CUBE_BASE_POS``),
+``actuator`` and ``sensor`` (the wrist force/torque sensors). Everything outside the markers (table,
+cube, contact pairs, keyframe) is the scene's own.
 
 Run after editing ``panda.xml``::
 
@@ -16,7 +17,7 @@ import sys
 
 from mjx_ctrl import models
 
-REGIONS = ("option", "default", "worldbody", "actuator")
+REGIONS = ("option", "default", "worldbody", "actuator", "sensor")
 
 
 def _lines_between(lines, start, end, first=0):
@@ -27,7 +28,7 @@ def _lines_between(lines, start, end, first=0):
 
 
 def panda_parts(panda_text=None):
-    """The four regions of ``panda.xml`` (text, whole lines), robot base at ``PANDA_CUBE_BASE_POS``."""
+    """The five regions of ``panda.xml`` (text, whole lines), robot base at ``PANDA_CUBE_BASE_POS``."""
     if panda_text is None:
         panda_text = models._read(models.PANDA_XML)
     text = models._place_body(panda_text, models.PANDA_BASE_BODY, models.PANDA_CUBE_BASE_POS, None)
@@ -43,7 +44,9 @@ def panda_parts(panda_text=None):
     worldbody = lines[i + 1 : j]
     i, j = _lines_between(lines, "<actuator>", "</actuator>")
     actuator = lines[i + 1 : j]
-    return {"option": option, "default": default, "worldbody": worldbody, "actuator": actuator}
+    i, j = _lines_between(lines, "<sensor>", "</sensor>")
+    sensor = lines[i + 1 : j]
+    return {"option": option, "default": default, "worldbody": worldbody, "actuator": actuator, "sensor": sensor}
 
 
 def panda_cube_xml_text(scene_text=None, panda_text=None):

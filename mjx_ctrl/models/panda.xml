@@ -16,8 +16,14 @@
       from the AABBs / vertices of robosuite's collision meshes. Finger pads are
       robosuite's pad boxes (same size, pose, friction, solref).
     * Visual geoms are the same primitives in geom group 1.
-    * No force/torque sensors (robosuite's gripper0_right_force_ee /
-      torque_ee); the site gripper0_right_ft_frame is kept.
+    * robosuite's wrist force/torque sensors gripper0_right_force_ee /
+      gripper0_right_torque_ee on site gripper0_right_ft_frame are kept
+      (sensors never change the dynamics; MJX computes them in sensor_acc,
+      i.e. with sim.finish(..., sensors=True)). MuJoCo convention: the force
+      and torque that the parent (robot0_right_hand) exerts on the subtree of
+      gripper0_right_right_gripper (gripper + fingers), in the site frame,
+      torque about the site point; it includes that subtree's weight
+      (0.52 kg) and inertia (see mjx_ctrl.wrench).
     * inertiafromgeom="false": every body carries an explicit <inertial>, so
       the primitive geoms can never change the mass matrix.
     * Self-collisions of the robot are disabled (see the bit scheme below).
@@ -210,6 +216,11 @@
     <position name="gripper0_right_gripper_finger_joint1" joint="gripper0_right_finger_joint1" kp="1000" ctrllimited="true" ctrlrange="0.0 0.04" forcelimited="true" forcerange="-20 20"/>
     <position name="gripper0_right_gripper_finger_joint2" joint="gripper0_right_finger_joint2" kp="1000" ctrllimited="true" ctrlrange="-0.04 0.0" forcelimited="true" forcerange="-20 20"/>
   </actuator>
+
+  <sensor>
+    <force name="gripper0_right_force_ee" site="gripper0_right_ft_frame"/>
+    <torque name="gripper0_right_torque_ee" site="gripper0_right_ft_frame"/>
+  </sensor>
 
   <!-- robosuite init_qpos [0, pi/16, 0, -pi/2 - pi/3, 0, pi - 0.2, pi/4], gripper [0.020833, -0.020833];
        the gripper position actuators are commanded to hold the fingers there. -->

@@ -272,6 +272,13 @@
     <!-- panda.xml:actuator:end -->
   </actuator>
 
+  <sensor>
+    <!-- panda.xml:sensor:begin -->
+    <force name="gripper0_right_force_ee" site="gripper0_right_ft_frame"/>
+    <torque name="gripper0_right_torque_ee" site="gripper0_right_ft_frame"/>
+    <!-- panda.xml:sensor:end -->
+  </sensor>
+
   <!-- robosuite init_qpos, gripper init_qpos, cube at rest on the table (identity orientation);
        the gripper position actuators hold the fingers where they are. -->
   <keyframe>
