@@ -6,7 +6,7 @@ import warnings
 from typing import Any, Mapping
 
 from mjx_ctrl import arm as arm_lib
-from mjx_ctrl.controllers import gripper, ik, joint_position, joint_torque, joint_velocity, osc
+from mjx_ctrl.controllers import gripper, hybrid_osc, ik, joint_position, joint_torque, joint_velocity, osc
 
 _BUILDERS = {
     "OSC_POSE": lambda arm, **kw: osc.make(arm, control_ori=True, **kw),
@@ -16,7 +16,9 @@ _BUILDERS = {
     "JOINT_TORQUE": joint_torque.make,
     "IK_POSE": ik.make,
     "GRIP": gripper.make,
+    "OSC_HYBRID": hybrid_osc.make,
 }
+_NEEDS_MODEL = {"OSC_HYBRID"}  # builders that take ``model=`` (the mujoco.MjModel, for names)
 NAMES = tuple(_BUILDERS)
 
 # Keys robosuite's configs and Robot class add that mean nothing here (the Arm carries the indices).
@@ -42,12 +44,13 @@ def make(name: str, arm: arm_lib.Arm, **kwargs: Any):
     return ctrl
 
 
-def from_config(config: Mapping[str, Any], arm: arm_lib.Arm, policy_freq: float = None):
+def from_config(config: Mapping[str, Any], arm: arm_lib.Arm, policy_freq: float = None, model=None):
     """Builds a controller from a robosuite part-controller config dict (e.g. ``osc_pose.json``), unchanged.
 
     ``config["type"]`` picks the controller. Keys robosuite itself ignores (``gripper``, ``lite_physics``, …)
     are ignored; any other unknown key warns. ``policy_freq`` (Hz) is robosuite's robot ``control_freq``
-    (default 20) unless the config sets it.
+    (default 20) unless the config sets it. ``model`` (``mujoco.MjModel``): given to the controllers that
+    resolve names (OSC_HYBRID's named task frame and force source).
     """
     if not isinstance(config, Mapping):
         raise ValueError(f"config: expected a dict, got {type(config).__name__}")
@@ -59,6 +62,8 @@ def from_config(config: Mapping[str, Any], arm: arm_lib.Arm, policy_freq: float 
         kw["policy_freq"] = policy_freq
     if name not in _BUILDERS:
         raise ValueError(f"type: unknown controller {name!r}; expected one of {list(NAMES)}")
+    if model is not None and name in _NEEDS_MODEL:
+        kw["model"] = model
     ctrl, rest = _BUILDERS[name](arm, **kw)
     if rest:
         warnings.warn(f"{name}: ignoring unknown config key(s) {sorted(rest)}", stacklevel=2)
