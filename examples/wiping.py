@@ -74,7 +74,8 @@ def build(force_source: str = "contact", cone: str = "pyramidal", friction=None,
     ctrl = mjx_ctrl.make("OSC_HYBRID", arm, model=mj, **dict(CONTROLLER, force_source=force_source))
     stack = sim.Stack.of(ctrl, mjx_ctrl.make("GRIP", grip))
     truth = wrench.WrenchSource.from_model(mj, "contact")
-    return mj, arm, ctrl, stack, truth
+    sensor = wrench.WrenchSource.from_model(mj, "sensor")
+    return mj, arm, ctrl, stack, truth, sensor
 
 
 def reference(t, start, p_init):
@@ -94,7 +95,7 @@ def run(batch: int, noise: float = 0.05, spread: float = 0.03, seed: int = 0, fo
         t_end: float = T_END, gains=None, cone: str = "pyramidal", friction=None, iterations=None):
     """Runs the stroke; ``gains``: optional per-arm overrides of the controller state (``kp``, ``force_kp``,
     ``force_ki``, ``force_kd``: (batch, 6) arrays) for gain studies. Returns ``(results, trace)``."""
-    mj, arm, ctrl, stack, truth = build(force_source, cone, friction, iterations)
+    mj, arm, ctrl, stack, truth, sensor = build(force_source, cone, friction, iterations)
     m = mjx.put_model(mj)
     qi = np.asarray(arm.qpos_idx)
     rng = np.random.default_rng(seed)
@@ -120,10 +121,11 @@ def run(batch: int, noise: float = 0.05, spread: float = 0.03, seed: int = 0, fo
         sel = jnp.where(t >= T_PRESS, 1.0, 0.0)
         s_arm = ctrl.set_force_axes(states[0], jnp.zeros(6).at[2].set(sel))
         action = jnp.concatenate([pos, aa, jnp.zeros(6).at[2].set(-f), grip_action]).astype(d.qpos.dtype)
-        d, states = sim.policy_step(m, d, stack, (s_arm,) + states[1:], action, substeps)
+        d, states = sim.policy_step(m, d, stack, (s_arm,) + states[1:], action, substeps, sensors=True)
         x = ctrl.current_pose(states[0], ctrl.control_point(m, d))[0]
         fn = wrench.contact_wrench(truth, m, d, d.site_xpos[arm.site_id])[2]  # table on the fingers, world z
-        return d, states, (x, fn, pos)
+        fs = -wrench.ee_wrench(sensor, m, d, d.site_xpos[arm.site_id])[2]  # the same from the wrist sensor
+        return d, states, (x, jnp.stack([fn, fs]), pos)
 
     init_b = jax.jit(jax.vmap(init))
     step_b = jax.jit(jax.vmap(step, in_axes=(0, 0, None, 0, 0)))
@@ -142,7 +144,8 @@ def run(batch: int, noise: float = 0.05, spread: float = 0.03, seed: int = 0, fo
         xs.append(np.asarray(x)), fs.append(np.asarray(fn)), refs.append(np.asarray(pos))
         times.append(t + DT_POLICY)
     wall = time.time() - t0
-    x, fn, ref, times = np.stack(xs, 1), np.stack(fs, 1), np.stack(refs, 1), np.asarray(times)
+    x, f2, ref, times = np.stack(xs, 1), np.stack(fs, 1), np.stack(refs, 1), np.asarray(times)
+    fn, f_sensor = f2[..., 0], f2[..., 1]
     steady = times >= T_SLIDE + SETTLE
     f_err = np.abs(fn[:, steady] - FORCE)
     lat = np.linalg.norm(x[:, steady, :2] - ref[:, steady, :2], axis=-1)
@@ -156,7 +159,7 @@ def run(batch: int, noise: float = 0.05, spread: float = 0.03, seed: int = 0, fo
         "finite": bool(np.all(np.isfinite(x)) and np.all(np.isfinite(fn))),
         "wall_s": wall, "first_step_incl_compile_s": t_compile,
     }
-    return out, {"t": times, "x": x, "force": fn, "ref": ref}
+    return out, {"t": times, "x": x, "force": fn, "force_sensor": f_sensor, "ref": ref}
 
 
 def plot(trace, path):

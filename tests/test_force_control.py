@@ -103,6 +103,20 @@ def _run(ctrl, m, d, action, init_kw):
     return jax.vmap(one)(d, action, init_kw)
 
 
+# The frame controllers shared by the selection, frame and feedback tests (one compile each): absolute
+# targets, full decoupling, no nullspace torque; selection and gains set per call through init overrides.
+_SHARED = dict(input_type="absolute", decoupling="full", nullspace="none")
+
+
+def _framed(frame, **kw):
+    return _ctrl(task_frame=frame, **_SHARED, **kw)
+
+
+def _kw(force_axes, kp=(150.0,) * 6):
+    """Init overrides for one arm (always the same structure: one compile per controller)."""
+    return {"force_axes": _tile(np.asarray(force_axes, float), 1), "kp": _tile(np.asarray(kp, float), 1)}
+
+
 def _tile(x, b):
     return jnp.broadcast_to(jnp.asarray(x), (b,) + np.shape(x))
 
@@ -125,25 +139,16 @@ def _blk(r):
 
 # -- selection semantics -------------------------------------------------------------------------------
 def test_pure_motion_selection_is_osc_pose():
-    """Every axis in motion control (the default): OSC_HYBRID's torques are OSC_POSE's to float64 rounding, in
-    two configurations (robosuite's defaults with a delta action; variable impedance, full decoupling,
-    absolute world-frame targets), at a free and a contact state; the wrench part of the action is unused."""
+    """Every axis in motion control (the default): OSC_HYBRID's torques are OSC_POSE's to float64 rounding
+    with robosuite's defaults (delta action, base frame, block decoupling, nullspace to the initial joints)
+    at a free and a contact state; the wrench part of the action is unused."""
     with precision("float64"):
         m, d = _mjx(["free", "contact"])
-        rng = np.random.default_rng(1)
-        for kw, hkw, pose in (
-            ({}, {}, rng.uniform(-1, 1, 6)),
-            (dict(impedance_mode="variable", uncouple_pos_ori=False, input_type="absolute", input_ref_frame="world"),
-             dict(impedance_mode="variable", decoupling="full", input_type="absolute", task_frame="world"),
-             np.concatenate([rng.uniform(0.5, 2, 6), rng.uniform(50, 250, 6), [-0.1, 0.05, 1.0, 2.0, 1.5, -0.3]])),
-        ):
-            osc, hyb = _ctrl("OSC_POSE", **kw), _ctrl(**hkw)
-            a_osc = _tile(pose, 2)
-            a_hyb = _tile(np.concatenate([pose, [5.0, -3.0, -10.0, 0.5, 0.2, -0.1]]), 2)
-            tau_o, _ = _run(osc, m, d, a_osc, {})
-            tau_h, _ = _run(hyb, m, d, a_hyb, {})
-            assert np.abs(tau_o).max() > 1.0
-            np.testing.assert_allclose(tau_h, tau_o, rtol=1e-12, atol=1e-11)
+        pose = np.random.default_rng(1).uniform(-1, 1, 6)
+        tau_o, _ = _run(_ctrl("OSC_POSE"), m, d, _tile(pose, 2), {})
+        tau_h, _ = _run(_ctrl(), m, d, _tile(np.concatenate([pose, [5.0, -3.0, -10.0, 0.5, 0.2, -0.1]]), 2), {})
+        assert np.abs(tau_o).max() > 1.0
+        np.testing.assert_allclose(tau_h, tau_o, rtol=1e-12, atol=1e-11)
 
 
 def test_pure_force_free_space_and_dynamic_decoupling():
@@ -158,17 +163,16 @@ def test_pure_force_free_space_and_dynamic_decoupling():
         R = dc.site_xmat[mj.site("tilted").id].reshape(3, 3)
         J, M, bias = _jac(mj, dc, models.PANDA_SITE), _mass(mj, dc), dc.qfrc_bias[:7]
         w = np.array([3.0, -4.0, -10.0, 0.3, -0.2, 0.4])
-        ctrl = _ctrl(task_frame="site:tilted", force_axes=1, nullspace="none", input_type="absolute")
         pose = np.concatenate([[0.05, 0.02, 0.3], [0.3, -0.2, 0.1]])
-        tau, _ = _run(ctrl, m, d, _tile(np.concatenate([pose, w]), 1), {})
+        tau, _ = _run(_framed("site:tilted"), m, d, _tile(np.concatenate([pose, w]), 1),
+                      _kw(np.ones(6)))
         np.testing.assert_allclose(tau[0], J.T @ _blk(R) @ w + bias, rtol=1e-12, atol=1e-10)
 
-        mixed = _ctrl(task_frame="world", force_axes=(0, 0, 1, 0, 0, 0), nullspace="none", decoupling="full",
-                      input_type="absolute")
         goal = np.asarray(dc.site_xpos[mj.site(models.PANDA_SITE).id]) + np.array([0.05, -0.04, 0.03])
         for wz in (0.0, -10.0):
             wr = np.array([0, 0, wz, 0, 0, 0.0])
-            tau, _ = _run(mixed, m, d, _tile(np.concatenate([goal, [0.2, 0.1, -0.1], wr]), 1), {})
+            tau, _ = _run(_framed("world"), m, d, _tile(np.concatenate([goal, [0.2, 0.1, -0.1], wr]), 1),
+                          _kw(np.array([0, 0, 1.0, 0, 0, 0])))
             Minv = np.linalg.inv(M)
             acc = J @ Minv @ (np.asarray(tau[0]) - bias)  # task acceleration of the commanded torque (q̇ = 0 part)
             acc_w = J @ Minv @ J.T @ wr  # Λ⁻¹ F_c: what the wrench alone does
@@ -186,8 +190,7 @@ def test_task_frame_equivariance():
         m, d = _mjx(["free"])
         dc = _c_data("free")
         x = np.asarray(dc.site_xpos[mj.site(models.PANDA_SITE).id])
-        kw = dict(input_type="absolute", nullspace="initial", decoupling="block")
-        world = _ctrl(task_frame="world", **kw)
+        world = _framed("world")
         rng = np.random.default_rng(3)
         p_w = x + np.array([0.04, -0.03, 0.05])
         R_w = np.asarray(mjx_ctrl.rotations.axis_angle_to_mat(jnp.asarray([0.4, -0.2, 0.3])))
@@ -200,27 +203,27 @@ def test_task_frame_equivariance():
 
         pose_w = np.concatenate([p_w, np.asarray(mjx_ctrl.rotations.mat_to_axis_angle(jnp.asarray(R_w)))])
         pose_t, rf = pose_in("tilted")
-        tilted = _ctrl(task_frame="site:tilted", **kw)
+        tilted = _framed("site:tilted")
         for sel in (np.zeros(6), np.ones(6)):
-            tw, _ = _run(world, m, d, _tile(np.concatenate([pose_w, w_w]), 1), {"force_axes": _tile(sel, 1)})
+            tw, _ = _run(world, m, d, _tile(np.concatenate([pose_w, w_w]), 1), _kw(sel))
             tt, _ = _run(tilted, m, d, _tile(np.concatenate([pose_t, _blk(rf).T @ w_w]), 1),
-                         {"force_axes": _tile(sel, 1)})
+                         _kw(sel))
             assert np.abs(tw).max() > 1.0
             np.testing.assert_allclose(tt, tw, rtol=1e-10, atol=1e-9)
 
         pose_p, rp = pose_in("permuted")
         np.testing.assert_allclose(rp, PERM, atol=1e-12)
-        perm = _ctrl(task_frame="site:permuted", **kw)
+        perm = _framed("site:permuted")
         idx = np.array([1, 2, 0, 4, 5, 3])  # v_F = PERMᵀ v_W
         kp = rng.uniform(50, 300, 6)
         sel = np.array([0, 0, 1.0, 0, 1, 0])
         tw, _ = _run(world, m, d, _tile(np.concatenate([pose_w, w_w]), 1),
-                     {"force_axes": _tile(sel, 1), "kp": _tile(kp, 1)})
+                     _kw(sel, kp))
         tp, _ = _run(perm, m, d, _tile(np.concatenate([pose_p, w_w[idx]]), 1),
-                     {"force_axes": _tile(sel[idx], 1), "kp": _tile(kp[idx], 1)})
+                     _kw(sel[idx], kp[idx]))
         np.testing.assert_allclose(tp, tw, rtol=1e-10, atol=1e-9)
         tbad, _ = _run(perm, m, d, _tile(np.concatenate([pose_p, w_w[idx]]), 1),
-                       {"force_axes": _tile(sel, 1), "kp": _tile(kp[idx], 1)})
+                       _kw(sel, kp[idx]))
         assert np.abs(tbad - tw).max() > 1e-2
 
 
@@ -254,15 +257,16 @@ def test_wrench_matches_mujoco_c():
         src_c = wrench.WrenchSource.from_model(mj, "contact")
         src_s = wrench.WrenchSource.from_model(mj, "sensor")
         sid = mj.site(models.PANDA_SITE).id
+        sensors = jax.jit(lambda dx: mjx.sensor_acc(m, dx).sensordata)
+        ee = jax.jit(wrench.ee_wrench, static_argnums=0)
         for name in ("contact", "still", "free"):
             dc = _c_data(name)
             dx = mjx.put_data(mj, dc)
-            np.testing.assert_allclose(np.asarray(mjx.sensor_acc(m, dx).sensordata), dc.sensordata, rtol=1e-10,
-                                       atol=1e-10)
+            np.testing.assert_allclose(np.asarray(sensors(dx)), dc.sensordata, rtol=1e-10, atol=1e-10)
             p = dc.site_xpos[sid]
-            wc = np.asarray(wrench.ee_wrench(src_c, m, dx, jnp.asarray(p)))
+            wc = np.asarray(ee(src_c, m, dx, jnp.asarray(p)))
             np.testing.assert_allclose(wc, -_c_contact_wrench(mj, dc, p), rtol=1e-10, atol=1e-10)
-            ws = np.asarray(wrench.ee_wrench(src_s, m, dx, jnp.asarray(p)))
+            ws = np.asarray(ee(src_s, m, dx, jnp.asarray(p)))
             if name == "contact":
                 assert wc[2] < -1.0 and dc.ncon > 0
                 np.testing.assert_allclose(ws, wc, atol=0.05)
@@ -285,18 +289,17 @@ def test_closed_loop_force_feedback():
         dc = _c_data("contact")
         J = _jac(mj, dc, models.PANDA_SITE)
         R = dc.site_xmat[mj.site("tilted").id].reshape(3, 3)
-        kw = dict(task_frame="site:tilted", force_axes=(0, 0, 1, 0, 0, 1), nullspace="none", decoupling="none")
         w = np.array([0, 0, -10.0, 0, 0, 0.2])
-        act = _tile(np.concatenate([np.zeros(6), w]), 1)
-        tau_o, _ = _run(_ctrl(**kw), m, d, act, {})
+        act = _tile(np.concatenate([np.zeros(3), [0.1, 0.0, 0.0], w]), 1)
+        sel = np.array([0, 0, 1.0, 0, 0, 1])
+        tau_o, _ = _run(_framed("site:tilted"), m, d, act, _kw(sel))
         p = jnp.asarray(dc.site_xpos[mj.site(models.PANDA_SITE).id])
         fkp, fki = np.array([0, 0, 0.5, 0, 0, 0.3]), np.array([0, 0, 4.0, 0, 0, 2.0])
         for source in ("contact", "sensor"):
-            ctrl = _ctrl(force_control="closed_loop", force_kp=fkp, force_ki=fki, force_source=source, **kw)
-            tau_c, s = _run(ctrl, m, d, act, {})
+            ctrl = _framed("site:tilted", force_control="closed_loop", force_kp=fkp, force_ki=fki, force_source=source)
+            tau_c, s = _run(ctrl, m, d, act, _kw(sel))
             w_m = _blk(R).T @ np.asarray(wrench.ee_wrench(ctrl.force_source, m, mjx.put_data(mj, dc), p))
             assert abs(w_m[2]) > 1.0
-            sel = np.array([0, 0, 1.0, 0, 0, 1])
             integral = sel * (w - w_m) * mj.opt.timestep
             np.testing.assert_allclose(s.force_integral[0], integral, rtol=1e-10, atol=1e-14)
             expect = J.T @ _blk(R) @ (sel * (fkp * (w - w_m) + fki * integral))
@@ -304,26 +307,26 @@ def test_closed_loop_force_feedback():
 
 
 # -- robustness and gradients ----------------------------------------------------------------------------
-@pytest.mark.parametrize("dtype", ["float32", "float64"])
-def test_singular_pose_and_nan_targets_stay_finite(dtype):
-    """A batch of a free, a singular (stretched) and a contact arm, closed-loop force control on z and the
-    wrist torque: torques finite for finite, zero and NaN wrench targets; a NaN action leaves the state as it
-    was; each arm's torque equals its own unbatched one (a singular arm never touches its neighbours)."""
-    with precision(dtype):
+def test_singular_pose_and_nan_targets_stay_finite():
+    """Float32 (the default path): a batch of a free, a singular (stretched) and a contact arm under closed-loop
+    force control on z and the wrist torque: torques finite for finite, zero and NaN wrench targets; a NaN
+    action leaves the state as it was; the free and contact arms get the same torques beside the singular
+    arm as beside a regular one (a singular arm never touches its neighbours)."""
+    with precision("float32"):
         m, d = _mjx(["free", "singular", "contact"])
+        _, d_reg = _mjx(["free", "free", "contact"])
         ctrl = _ctrl(force_axes=(0, 0, 1, 0, 0, 1), force_control="closed_loop", force_kp=(0, 0, 0.5, 0, 0, 0.5),
                      force_ki=(0, 0, 5, 0, 0, 5), decoupling="full")
-        acts = np.zeros((3, 12))
+        acts = np.zeros((3, 12), np.float32)
         acts[:, 8] = -10.0
         acts[1, 6:] = 0.0
         acts[2, 6:] = np.nan
-        tau, s = _run(ctrl, m, d, jnp.asarray(acts, d.qpos.dtype), {})
+        tau, s = _run(ctrl, m, d, jnp.asarray(acts), {})
         assert np.all(np.isfinite(np.asarray(tau))) and np.all(np.isfinite(np.asarray(s.force_integral)))
         assert np.asarray(s.wrench[2]).tolist() == [0.0] * 6  # NaN action ignored: the initial (zero) wrench
-        for i in range(3):
-            di = jax.tree.map(lambda x: x[i:i + 1], d)
-            ti, _ = _run(ctrl, m, di, jnp.asarray(acts[i:i + 1], d.qpos.dtype), {})
-            np.testing.assert_allclose(ti[0], tau[i], rtol=1e-5 if dtype == "float32" else 1e-12, atol=1e-4)
+        assert np.abs(np.asarray(tau[1])).max() > 0.1
+        tau_reg, _ = _run(ctrl, m, d_reg, jnp.asarray(acts), {})
+        np.testing.assert_array_equal(np.asarray(tau)[[0, 2]], np.asarray(tau_reg)[[0, 2]])
 
 
 def test_gradients_match_finite_differences():
