@@ -1,7 +1,21 @@
 """A wiping stroke with OSC_HYBRID: B Pandas press the table with 10 N and slide 10 cm while holding it.
 
-Scene: ``models.panda_cube`` (the cube moved out of the way), fingertips on the table (finger-table
-contact pairs, friction 1, pyramidal cone, MJX's 5-iteration Newton solve), 500 Hz physics, 20 Hz policy.
+Scene (:func:`wiping_scene`): ``models.panda_cube`` without the cube, the arm carrying a compliant wiping
+pad: a 1 cm ball on a sprung slide along the gripper axis (0.1 kg, 10 kN/m, critically damped; 10 N
+compresses it 1 mm), fixed to the hand 12 mm beyond the grip site, so the fingertips stay 13 mm clear of
+the table. The only contact is pad-table (friction 1, pyramidal cone, MJX's Newton solve with at most 5
+iterations); 500 Hz physics, 20 Hz policy. ``--tool fingers`` presses the fingertips instead (the
+finger-table box-box pairs of ``panda_cube``), which chatters while sliding (below).
+
+Why the pad. Pressed by a light force, a heavy contact chatters while it slides in MuJoCo's soft contact
+model (MuJoCo C as well as MJX, pyramidal or elliptic cone, any timestep): the sliding speed enters the
+contact's velocity term (pyramid edge rows see ``v_n - mu v_t``), the contact kicks the body off the
+surface with ~30 N and it falls back ~12 ms later. The kick scales with the contact's apparent mass, and
+robosuite's Panda (armature 5 to 0.7 on the joints) weighs ~24 kg along z at the gripper, which 10 N cannot
+hold down; a 25 kg slider pushed at 25 mm/s with 10 N does the same without any arm or controller. The
+sprung pad puts 0.1 kg at the contact and passes the force to the arm through its spring, as a real
+compliant wiping pad or a tool with a compliant wrist does.
+
 Controller: ``OSC_HYBRID`` in the table-top frame (site ``table_top``, z up), absolute pose targets,
 closed-loop PI force control of the table-normal force on the contact wrench (``force_source="contact"``),
 every other axis in motion control. Per arm (each from its own perturbed start, uniform ±``--noise`` rad
@@ -12,10 +26,11 @@ on the joints, and its own stroke start, uniform ±``--spread`` m in x and y):
     2.0 - 6.0 s  slide 10 cm along the table's y axis at 2.5 cm/s, still pressing 10 N
     6.0 - 7.0 s  hold at the end of the stroke
 
-Measured (printed, ``--json``): the normal force (the contact force of the table on the fingers,
-summed, ground truth from the solver) against 10 N and the lateral (x, y) error of the grip site against
-the stroke reference, over the sliding and holding phases after 0.25 s of settling (t >= 2.25 s): mean,
-95th percentile and maximum over arms and time, plus the fraction of arm-steps within ±0.5 N and 5 mm.
+Measured (printed, ``--json``): the normal force (the contact force of the table on the end-effector,
+summed, ground truth from the solver; an instantaneous value, sampled at the end of every 50 ms policy
+step, not averaged) against 10 N and the lateral (x, y) error of the grip site against the stroke
+reference, over the sliding and holding phases after 0.25 s of settling (t >= 2.25 s): mean, 95th
+percentile and maximum over arms and time, plus the fraction of arm-steps within ±0.5 N and 5 mm.
 Plot (``--plot``): force and position over time (median and 5-95 % band over arms).
 
     python examples/wiping.py                 # 1024 arms (float32); --batch 16 for a quick look
@@ -42,7 +57,12 @@ FORCE = 10.0  # N, normal force on the table
 STROKE = 0.10  # m along the table's y axis
 HOVER = 0.01  # m above contact before pressing
 SETTLE = 0.25  # s of the slide excluded from the statistics
-TIP = 0.0095  # m: grip site above the table when the fingertips touch it (finger boxes end 9.5 mm beyond)
+PAD_RADIUS = 0.01  # m, the pad's ball
+PAD_OFFSET = 0.012  # m, ball centre beyond the grip site along the gripper axis
+PAD_STIFFNESS = 1e4  # N/m, the pad's spring (10 N: 1 mm)
+PAD_MASS = 0.1  # kg
+TIPS = {"pad": PAD_OFFSET + PAD_RADIUS, "fingers": 0.0095}  # m: grip site above the table at first touch
+HAND = "gripper0_right_right_gripper"  # the gripper body (the wrist sensor's), 97 mm behind the grip site
 START = np.array([-0.12, -0.05])  # stroke start (x, y) in the table frame (m)
 
 CONTROLLER = dict(
@@ -61,14 +81,39 @@ def down_axis_angle() -> np.ndarray:
     return np.asarray(rotations.quat_to_axis_angle(jnp.asarray(q)))
 
 
-def build(force_source: str = "contact", cone: str = "pyramidal", friction=None, iterations=None):
-    mj = models.panda_cube(cube_pos=(0.25, 0.3, 0.82))
+def wiping_scene() -> mujoco.MjModel:
+    """``models.panda_cube`` without the cube and its contact pairs, plus the wiping pad (module doc) on the
+    gripper body: body ``wipe_pad`` on the slide joint ``wipe_pad_slide`` (qpos 9, m, positive = compressed
+    towards the hand, range -5 to 10 mm), ball geom ``wipe_pad_geom``, pair ``pad_table`` (the scene's pair
+    parameters: friction 1, solref 0.02 1). qpos = [7 arm, 2 fingers, pad]; keyframe ``home``."""
+    spec = models.panda_cube_spec()
+    for p in list(spec.pairs):
+        spec.delete(p)
+    spec.delete(spec.body(models.CUBE_BODY))
+    pad = spec.body(HAND).add_body(name="wipe_pad", pos=[0.0, 0.0, 0.097 + PAD_OFFSET])
+    pad.add_joint(name="wipe_pad_slide", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0.0, 0.0, -1.0],
+                  stiffness=PAD_STIFFNESS, damping=2.0 * np.sqrt(PAD_STIFFNESS * PAD_MASS),
+                  limited=mujoco.mjtLimited.mjLIMITED_TRUE, range=[-0.005, 0.01])
+    pad.add_geom(name="wipe_pad_geom", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[PAD_RADIUS, 0.0, 0.0],
+                 mass=PAD_MASS, contype=0, conaffinity=0, group=1, rgba=[0.9, 0.45, 0.1, 1.0])
+    spec.add_pair(name="pad_table", geomname1=models.TABLE_GEOM, geomname2="wipe_pad_geom", condim=3,
+                  friction=[1.0, 1.0, 0.005, 0.0001, 0.0001], solref=[0.02, 1.0], solimp=[0.9, 0.95, 0.001, 0.5, 2.0])
+    key = spec.key(models.SCENE_KEYFRAME)
+    key.qpos = np.concatenate([np.asarray(models.PANDA_CUBE_INIT_QPOS)[:9], [0.0]])
+    key.ctrl = np.asarray(models.PANDA_CUBE_INIT_CTRL)
+    return spec.compile()
+
+
+def build(force_source: str = "contact", cone: str = "pyramidal", friction=None, iterations=None, tool="pad"):
+    if tool not in TIPS:
+        raise ValueError(f"tool: expected one of {list(TIPS)}, got {tool!r}")
+    mj = wiping_scene() if tool == "pad" else models.panda_cube(cube_pos=(0.25, 0.3, 0.82))
     if cone == "elliptic":
         mj.opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     if iterations is not None:
         mj.opt.iterations = iterations
-    if friction is not None:  # finger-table sliding friction
-        for name in ("finger1_table", "finger2_table"):
+    if friction is not None:  # tool-table sliding friction
+        for name in (("pad_table",) if tool == "pad" else ("finger1_table", "finger2_table")):
             mj.pair(name).friction[:2] = friction
     arm, grip = models.panda_arms(mj)
     ctrl = mjx_ctrl.make("OSC_HYBRID", arm, model=mj, **dict(CONTROLLER, force_source=force_source))
@@ -78,28 +123,29 @@ def build(force_source: str = "contact", cone: str = "pyramidal", friction=None,
     return mj, arm, ctrl, stack, truth, sensor
 
 
-def reference(t, start, p_init):
+def reference(t, start, p_init, tip=TIPS["pad"]):
     """Pose target (table frame) and normal-force target at time t (s) for a stroke start (2,) and the arm's
-    initial grip-site position ``p_init`` (3,) (table frame): a smooth move to the hover point over 0.8 s,
-    then the stroke."""
+    initial grip-site position ``p_init`` (3,) (table frame): a smooth move to the hover point (``tip`` m:
+    the grip-site height at first touch, + ``HOVER``) over 0.8 s, then the stroke."""
     y = start[1] + STROKE * jnp.clip((t - T_SLIDE) / (T_HOLD - T_SLIDE), 0.0, 1.0)
-    hover = jnp.stack([start[0], start[1], TIP + HOVER])
+    hover = jnp.stack([start[0], start[1], tip + HOVER])
     u = jnp.clip(t / 0.8, 0.0, 1.0)
     approach = p_init + (hover - p_init) * u * u * (3.0 - 2.0 * u)  # smoothstep
-    pos = jnp.where(t < T_PRESS, approach, jnp.stack([start[0], y, TIP]))
+    pos = jnp.where(t < T_PRESS, approach, jnp.stack([start[0], y, jnp.asarray(tip, y.dtype)]))
     force = FORCE * jnp.clip((t - T_PRESS) / 0.25, 0.0, 1.0)
     return pos, force
 
 
 def run(batch: int, noise: float = 0.05, spread: float = 0.03, seed: int = 0, force_source: str = "contact",
-        t_end: float = T_END, gains=None, cone: str = "pyramidal", friction=None, iterations=None):
+        t_end: float = T_END, gains=None, cone: str = "pyramidal", friction=None, iterations=None, tool: str = "pad"):
     """Runs the stroke; ``gains``: optional per-arm overrides of the controller state (``kp``, ``force_kp``,
     ``force_ki``, ``force_kd``: (batch, 6) arrays) for gain studies. Returns ``(results, trace)``."""
-    mj, arm, ctrl, stack, truth, sensor = build(force_source, cone, friction, iterations)
+    mj, arm, ctrl, stack, truth, sensor = build(force_source, cone, friction, iterations, tool)
+    tip = TIPS[tool]
     m = mjx.put_model(mj)
     qi = np.asarray(arm.qpos_idx)
     rng = np.random.default_rng(seed)
-    qpos = np.tile(np.asarray(models.PANDA_CUBE_INIT_QPOS), (batch, 1))
+    qpos = np.tile(np.asarray(mj.key_qpos[0]), (batch, 1))
     qpos[:, qi] += rng.uniform(-noise, noise, (batch, 7))
     starts = START + rng.uniform(-spread, spread, (batch, 2))
     aa = jnp.asarray(down_axis_angle())
@@ -117,13 +163,13 @@ def run(batch: int, noise: float = 0.05, spread: float = 0.03, seed: int = 0, fo
         return d, states
 
     def step(d, states, t, start, p_init):
-        pos, f = reference(t + DT_POLICY, start, p_init)
+        pos, f = reference(t + DT_POLICY, start, p_init, tip)
         sel = jnp.where(t >= T_PRESS, 1.0, 0.0)
         s_arm = ctrl.set_force_axes(states[0], jnp.zeros(6).at[2].set(sel))
         action = jnp.concatenate([pos, aa, jnp.zeros(6).at[2].set(-f), grip_action]).astype(d.qpos.dtype)
         d, states = sim.policy_step(m, d, stack, (s_arm,) + states[1:], action, substeps, sensors=True)
         x = ctrl.current_pose(states[0], ctrl.control_point(m, d))[0]
-        fn = wrench.contact_wrench(truth, m, d, d.site_xpos[arm.site_id])[2]  # table on the fingers, world z
+        fn = wrench.contact_wrench(truth, m, d, d.site_xpos[arm.site_id])[2]  # table on the tool, world z
         fs = -wrench.ee_wrench(sensor, m, d, d.site_xpos[arm.site_id])[2]  # the same from the wrist sensor
         return d, states, (x, jnp.stack([fn, fs]), pos)
 
@@ -150,7 +196,7 @@ def run(batch: int, noise: float = 0.05, spread: float = 0.03, seed: int = 0, fo
     f_err = np.abs(fn[:, steady] - FORCE)
     lat = np.linalg.norm(x[:, steady, :2] - ref[:, steady, :2], axis=-1)
     out = {
-        "batch": batch, "dtype": str(d.qpos.dtype), "jax": jax.__version__, "force_source": force_source,
+        "batch": batch, "dtype": str(d.qpos.dtype), "jax": jax.__version__, "tool": tool, "force_source": force_source,
         "noise_rad": noise, "spread_m": spread, "sim_s": t_end,
         "force_err_mean_N": float(f_err.mean()), "force_err_p95_N": float(np.percentile(f_err, 95)),
         "force_err_max_N": float(f_err.max()), "force_within_0.5N": float(np.mean(f_err <= 0.5)),
@@ -206,13 +252,14 @@ def main(argv=None):
     p.add_argument("--spread", type=float, default=0.03, help="stroke start spread in x and y (m)")
     p.add_argument("--force-source", default="contact", choices=wrench.SOURCES)
     p.add_argument("--time", type=float, default=T_END, help="simulated seconds")
+    p.add_argument("--tool", default="pad", choices=list(TIPS), help="pad: the sprung wiping pad; fingers: the fingertips")
     p.add_argument("--float64", action="store_true")
     p.add_argument("--plot", default="wiping.png")
     p.add_argument("--json", default=None)
     a = p.parse_args(argv)
     if a.float64:
         jax.config.update("jax_enable_x64", True)
-    out, trace = run(a.batch, a.noise, a.spread, force_source=a.force_source, t_end=a.time)
+    out, trace = run(a.batch, a.noise, a.spread, force_source=a.force_source, t_end=a.time, tool=a.tool)
     for k, v in out.items():
         print(f"{k:28s} {v}")
     med = np.median(trace["force"], 0)
