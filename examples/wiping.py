@@ -2,19 +2,19 @@
 
 Scene (:func:`wiping_scene`): ``models.panda_cube`` without the cube, the arm carrying a compliant wiping
 pad: a 1 cm ball on a sprung slide along the gripper axis (0.1 kg, 10 kN/m, critically damped; 10 N
-compresses it 1 mm), fixed to the hand 12 mm beyond the grip site, so the fingertips stay 13 mm clear of
-the table. The only contact is pad-table (friction 1, pyramidal cone, MJX's Newton solve with at most 5
-iterations); 500 Hz physics, 20 Hz policy. ``--tool fingers`` presses the fingertips instead (the
+compresses it 1 mm), fixed to the hand 12 mm beyond the grip site, so the fingertips stay ~11 mm clear
+of the table while pressing. The only contact is pad-table (friction 1, pyramidal cone, MJX's Newton
+solve with at most 5 iterations); 500 Hz physics, 20 Hz policy. ``--tool fingers`` presses the fingertips instead (the
 finger-table box-box pairs of ``panda_cube``), which chatters while sliding (below).
 
 Why the pad. Pressed by a light force, a heavy contact chatters while it slides in MuJoCo's soft contact
 model (MuJoCo C as well as MJX, pyramidal or elliptic cone, any timestep): the sliding speed enters the
 contact's velocity term (pyramid edge rows see ``v_n - mu v_t``), the contact kicks the body off the
 surface with ~30 N and it falls back ~12 ms later. The kick scales with the contact's apparent mass, and
-robosuite's Panda (armature 5 to 0.7 on the joints) weighs ~24 kg along z at the gripper, which 10 N cannot
-hold down; a 25 kg slider pushed at 25 mm/s with 10 N does the same without any arm or controller. The
-sprung pad puts 0.1 kg at the contact and passes the force to the arm through its spring, as a real
-compliant wiping pad or a tool with a compliant wrist does.
+robosuite's Panda weighs ~24 kg along z at the gripper (12 kg of it the joints' armature), which 10 N
+cannot hold down; a 25 kg slider pushed at 25 mm/s with 10 N does the same without any arm or
+controller. The sprung pad puts 0.1 kg at the contact and passes the force to the arm through its
+spring, as a real compliant wiping pad or a tool with a compliant wrist does.
 
 Controller: ``OSC_HYBRID`` in the table-top frame (site ``table_top``, z up), absolute pose targets,
 closed-loop PI force control of the table-normal force on the contact wrench (``force_source="contact"``),
@@ -31,7 +31,9 @@ summed, ground truth from the solver; an instantaneous value, sampled at the end
 step, not averaged) against 10 N and the lateral (x, y) error of the grip site against the stroke
 reference, over the sliding and holding phases after 0.25 s of settling (t >= 2.25 s): mean, 95th
 percentile and maximum over arms and time, plus the fraction of arm-steps within ±0.5 N and 5 mm.
-Plot (``--plot``): force and position over time (median and 5-95 % band over arms).
+Plot (``--plot``): force and position over time (median and 5-95 % band over arms). B = 1024, float32:
+force error mean 0.079 N, p95 0.20 N, max 0.59 N (99.997 % within ±0.5 N); lateral error mean 0.89 mm,
+max 1.36 mm (README, "Force control").
 
     python examples/wiping.py                 # 1024 arms (float32); --batch 16 for a quick look
 """
@@ -68,8 +70,9 @@ START = np.array([-0.12, -0.05])  # stroke start (x, y) in the table frame (m)
 CONTROLLER = dict(
     input_type="absolute", task_frame="site:table_top", impedance_mode="fixed",
     kp=(1500.0, 1500.0, 1500.0, 300.0, 300.0, 300.0), kp_limits=(0, 2000), damping_ratio=1.0,
-    force_control="closed_loop", force_kp=(0, 0, 0.5, 0, 0, 0), force_ki=(0, 0, 5.0, 0, 0, 0),
+    force_control="closed_loop", force_kp=(0, 0, 0.5, 0, 0, 0), force_ki=(0, 0, 20.0, 0, 0, 0),
     force_kd=(0, 0, 20.0, 0, 0, 0), force_source="contact",
+    force_integral_limit=(10.0, 10.0, 0.25, 1.0, 1.0, 1.0),  # N·s: bounds the windup while approaching (5 N)
 )
 
 
@@ -97,7 +100,8 @@ def wiping_scene() -> mujoco.MjModel:
     pad.add_geom(name="wipe_pad_geom", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[PAD_RADIUS, 0.0, 0.0],
                  mass=PAD_MASS, contype=0, conaffinity=0, group=1, rgba=[0.9, 0.45, 0.1, 1.0])
     spec.add_pair(name="pad_table", geomname1=models.TABLE_GEOM, geomname2="wipe_pad_geom", condim=3,
-                  friction=[1.0, 1.0, 0.005, 0.0001, 0.0001], solref=[0.02, 1.0], solimp=[0.9, 0.95, 0.001, 0.5, 2.0])
+                  friction=[1.0, 1.0, 0.005, 0.0001, 0.0001], solref=[0.02, 1.0],
+                  solimp=[0.9, 0.95, 0.001, 0.5, 2.0])
     key = spec.key(models.SCENE_KEYFRAME)
     key.qpos = np.concatenate([np.asarray(models.PANDA_CUBE_INIT_QPOS)[:9], [0.0]])
     key.ctrl = np.asarray(models.PANDA_CUBE_INIT_CTRL)
