@@ -50,7 +50,7 @@ def monkeypatch_module():
 
 
 EXPECTED = ("01_quickstart.ipynb", "02_robosuite_migration.ipynb", "03_variable_impedance_rl.ipynb",
-            "04_benchmarks.ipynb", "05_differentiable_control.ipynb")
+            "04_benchmarks.ipynb", "05_differentiable_control.ipynb", "06_force_control.ipynb")
 
 
 def test_there_are_notebooks():
