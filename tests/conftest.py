@@ -5,14 +5,24 @@ import functools
 import json
 import os
 
-import jax
-import jax.numpy as jnp
-import numpy as np
-import pytest
-from mujoco import mjx
+# Compile-time flags for the test run (before jax starts; notebook kernels and subprocesses inherit them).
+# XLA:CPU's simplify-while-loops pass dominates compiling nested lax.scans (policy steps, rollouts) and
+# LLVM's expensive passes add a third of the rest; neither changes what a program computes. Measured on
+# the 2-core CPU: test_policy_step_equals_the_step_by_step_loop 92 -> 47 s, the UR5e gradient test
+# 112 -> 103 s; run time of a B=1024 closed loop ~11 % slower. MJX_CTRL_TEST_XLA_DEFAULTS=1: XLA's defaults.
+TEST_XLA_FLAGS = ("--xla_disable_hlo_passes=simplify-while-loops", "--xla_llvm_disable_expensive_passes=true")
+if not os.environ.get("MJX_CTRL_TEST_XLA_DEFAULTS"):
+    _have = os.environ.get("XLA_FLAGS", "")
+    os.environ["XLA_FLAGS"] = " ".join([_have] + [f for f in TEST_XLA_FLAGS if f.split("=")[0] not in _have]).strip()
 
-import mjx_ctrl
-from mjx_ctrl import models, sim
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from mujoco import mjx  # noqa: E402
+
+import mjx_ctrl  # noqa: E402
+from mjx_ctrl import models, sim  # noqa: E402
 
 FIXTURES = os.path.join(os.path.dirname(__file__), "fixtures", "robosuite")
 
