@@ -425,23 +425,7 @@ def make(arm: arm_lib.Arm, model: Optional[mujoco.MjModel] = None, **kw):
     elif ref is not None and ref != frame_value:
         raise ValueError(f"input_ref_frame: {ref!r} contradicts task_frame {frame_value!r} (give one of them)")
     frame = _resolve_frame(frame_value, arm, model)
-    in_max = base.nums2array(kw.pop("input_max", 1), 6, "input_max")
-    in_min = base.nums2array(kw.pop("input_min", -1), 6, "input_min")
-    base.check_range(in_min, in_max, "input_min/input_max")
-    if np.any(in_max == in_min):
-        raise ValueError("input_min/input_max: the input range must not be empty")
-    out_max = base.nums2array(kw.pop("output_max", (0.05, 0.05, 0.05, 0.5, 0.5, 0.5)), 6, "output_max")
-    out_min = base.nums2array(kw.pop("output_min", (-0.05, -0.05, -0.05, -0.5, -0.5, -0.5)), 6, "output_min")
-    kp, dr = base.gains(kw.pop("kp", 150), kw.pop("damping_ratio", 1), 6)
-    kp_lo, kp_hi = base.limits(kw.pop("kp_limits", (0, 300)), 6, "kp_limits")
-    dr_lo, dr_hi = base.limits(kw.pop("damping_ratio_limits", (0, 100)), 6, "damping_ratio_limits")
-    base.check_nonneg(kp_lo, "kp_limits")
-    base.check_nonneg(dr_lo, "damping_ratio_limits")
-    if impedance_mode == "fixed" and (np.any(kp < kp_lo) or np.any(kp > kp_hi)):
-        raise ValueError(f"kp: {kp.tolist()} outside kp_limits [{kp_lo.tolist()}, {kp_hi.tolist()}]")
-    orientation_limits = kw.pop("orientation_limits", None)
-    if orientation_limits is not None and not np.any(np.asarray(orientation_limits, dtype=float)):
-        orientation_limits = None
+    fields = osc.pose_command_fields(kw, 6, impedance_mode)
     force_axes = _selection(kw.pop("force_axes", 0))
     w_lo, w_hi = base.limits(kw.pop("wrench_limits", ((-50.0,) * 3 + (-5.0,) * 3, (50.0,) * 3 + (5.0,) * 3)), 6,
                              "wrench_limits")
@@ -502,28 +486,15 @@ def make(arm: arm_lib.Arm, model: Optional[mujoco.MjModel] = None, **kw):
             raise ValueError("body_offset: the quaternion must be nonzero")
         o[3:] /= nq
         offset = base.as_tuple(o)
-    pinv_method = kw.pop("pinv_method", "qr")
-    base.check_choice(pinv_method, opspace.METHODS, "pinv_method")
-    pinv_rtol = kw.pop("pinv_rtol", None)
-    if pinv_rtol is not None:
-        pinv_rtol = float(pinv_rtol)
-        base.check_nonneg(np.asarray([pinv_rtol]), "pinv_rtol")
     ctrl = HybridOSC(
         arm=arm,
-        input_min=base.as_tuple(in_min), input_max=base.as_tuple(in_max),
-        output_min=base.as_tuple(out_min), output_max=base.as_tuple(out_max),
-        use_torque_compensation=bool(kw.pop("use_torque_compensation", True)),
-        kp=base.as_tuple(kp), damping_ratio=base.as_tuple(dr), impedance_mode=impedance_mode,
-        kp_min=base.as_tuple(kp_lo), kp_max=base.as_tuple(kp_hi),
-        damping_ratio_min=base.as_tuple(dr_lo), damping_ratio_max=base.as_tuple(dr_hi),
-        position_limits=base.optional_box(kw.pop("position_limits", None), 3, "position_limits"),
-        orientation_limits=base.optional_box(orientation_limits, 3, "orientation_limits"),
+        **fields,
         input_type=input_type, task_frame=frame, force_axes=base.as_tuple(force_axes),
         wrench_min=base.as_tuple(w_lo), wrench_max=base.as_tuple(w_hi), force_control=force_control,
         force_kp=base.as_tuple(fkp), force_ki=base.as_tuple(fki), force_kd=base.as_tuple(fkd),
         force_integral_limit=base.as_tuple(flim), force_source=source, decoupling=decoupling,
         nullspace=nullspace, nullspace_posture=posture, nullspace_kp=nkp, nullspace_damping_ratio=ndr,
-        body_offset=offset, pinv_rtol=pinv_rtol, pinv_method=pinv_method,
+        body_offset=offset,
         quirks=compat.resolve(kw.pop("quirks", "robosuite")),
     )
     return ctrl, kw

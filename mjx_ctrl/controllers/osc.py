@@ -330,16 +330,11 @@ class OSC(base.Controller):
         return jnp.concatenate([pos, rotations.mat_to_axis_angle(ori)])
 
 
-def make(arm: arm_lib.Arm, control_ori: bool = True, **kw) -> OSC:
-    """Builds an OSC from robosuite's keyword arguments (validated; see :func:`mjx_ctrl.make`); returns
-    ``(controller, unused kwargs)``."""
-    pose_dim = 6 if control_ori else 3
-    impedance_mode = kw.pop("impedance_mode", "fixed")
-    base.check_choice(impedance_mode, base.IMPEDANCE_MODES, "impedance_mode")
-    input_type = kw.pop("input_type", "delta")
-    base.check_choice(input_type, base.INPUT_TYPES, "input_type")
-    frame = kw.pop("input_ref_frame", "base")
-    base.check_choice(frame, ("base", "world"), "input_ref_frame")
+def pose_command_fields(kw: dict, pose_dim: int, impedance_mode: str) -> dict:
+    """Pops and validates the keyword arguments OSC_POSE and OSC_HYBRID share (robosuite's names and
+    defaults): input/output ranges of delta actions, kp / damping ratio and their limits, position and
+    orientation limits, torque compensation and the pseudo-inverse settings. Returns them as controller
+    fields (tuples); ValueError naming the field."""
     in_max = base.nums2array(kw.pop("input_max", 1), pose_dim, "input_max")
     in_min = base.nums2array(kw.pop("input_min", -1), pose_dim, "input_min")
     base.check_range(in_min, in_max, "input_min/input_max")
@@ -355,6 +350,38 @@ def make(arm: arm_lib.Arm, control_ori: bool = True, **kw) -> OSC:
     if impedance_mode == "fixed" and (np.any(kp < kp_lo) or np.any(kp > kp_hi)):
         # robosuite does not check this; a kp outside its own limits is almost always a config error.
         raise ValueError(f"kp: {kp.tolist()} outside kp_limits [{kp_lo.tolist()}, {kp_hi.tolist()}]")
+    orientation_limits = kw.pop("orientation_limits", None)
+    if orientation_limits is not None and not np.any(np.asarray(orientation_limits, dtype=float)):
+        orientation_limits = None  # robosuite treats an all-zero/falsy value as "no limits"
+    pinv_method = kw.pop("pinv_method", "qr")
+    base.check_choice(pinv_method, opspace.METHODS, "pinv_method")
+    pinv_rtol = kw.pop("pinv_rtol", None)
+    if pinv_rtol is not None:
+        pinv_rtol = float(pinv_rtol)
+        base.check_nonneg(np.asarray([pinv_rtol]), "pinv_rtol")
+    t = base.as_tuple
+    return dict(
+        input_min=t(in_min), input_max=t(in_max), output_min=t(out_min), output_max=t(out_max),
+        use_torque_compensation=bool(kw.pop("use_torque_compensation", True)),
+        kp=t(kp), damping_ratio=t(dr), impedance_mode=impedance_mode,
+        kp_min=t(kp_lo), kp_max=t(kp_hi), damping_ratio_min=t(dr_lo), damping_ratio_max=t(dr_hi),
+        position_limits=base.optional_box(kw.pop("position_limits", None), 3, "position_limits"),
+        orientation_limits=base.optional_box(orientation_limits, 3, "orientation_limits"),
+        pinv_rtol=pinv_rtol, pinv_method=pinv_method,
+    )
+
+
+def make(arm: arm_lib.Arm, control_ori: bool = True, **kw) -> OSC:
+    """Builds an OSC from robosuite's keyword arguments (validated; see :func:`mjx_ctrl.make`); returns
+    ``(controller, unused kwargs)``."""
+    pose_dim = 6 if control_ori else 3
+    impedance_mode = kw.pop("impedance_mode", "fixed")
+    base.check_choice(impedance_mode, base.IMPEDANCE_MODES, "impedance_mode")
+    input_type = kw.pop("input_type", "delta")
+    base.check_choice(input_type, base.INPUT_TYPES, "input_type")
+    frame = kw.pop("input_ref_frame", "base")
+    base.check_choice(frame, ("base", "world"), "input_ref_frame")
+    fields = pose_command_fields(kw, pose_dim, impedance_mode)
     interpolation = kw.pop("interpolation", None)
     base.check_choice(interpolation, (None, "linear"), "interpolation")
     ramp_ratio = float(kw.pop("ramp_ratio", 0.2))
@@ -364,45 +391,21 @@ def make(arm: arm_lib.Arm, control_ori: bool = True, **kw) -> OSC:
     if policy_freq <= 0:
         raise ValueError(f"policy_freq: must be > 0, got {policy_freq}")
     quirks = compat.resolve(kw.pop("quirks", "robosuite"))
-    orientation_limits = kw.pop("orientation_limits", None)
-    if orientation_limits is not None and not np.any(np.asarray(orientation_limits, dtype=float)):
-        orientation_limits = None  # robosuite treats an all-zero/falsy value as "no limits"
     if arm.site_id < 0:
         raise ValueError(f"site: {'OSC_POSE' if control_ori else 'OSC_POSITION'} needs an end-effector site")
     nullspace_kp = float(kw.pop("nullspace_kp", 10.0))
     base.check_nonneg(np.asarray([nullspace_kp]), "nullspace_kp")
-    pinv_method = kw.pop("pinv_method", "qr")
-    base.check_choice(pinv_method, opspace.METHODS, "pinv_method")
-    pinv_rtol = kw.pop("pinv_rtol", None)
-    if pinv_rtol is not None:
-        pinv_rtol = float(pinv_rtol)
-        base.check_nonneg(np.asarray([pinv_rtol]), "pinv_rtol")
     ctrl = OSC(
         arm=arm,
-        input_min=base.as_tuple(in_min),
-        input_max=base.as_tuple(in_max),
-        output_min=base.as_tuple(out_min),
-        output_max=base.as_tuple(out_max),
-        use_torque_compensation=bool(kw.pop("use_torque_compensation", True)),
+        **fields,
         control_ori=control_ori,
-        kp=base.as_tuple(kp),
-        damping_ratio=base.as_tuple(dr),
-        impedance_mode=impedance_mode,
-        kp_min=base.as_tuple(kp_lo),
-        kp_max=base.as_tuple(kp_hi),
-        damping_ratio_min=base.as_tuple(dr_lo),
-        damping_ratio_max=base.as_tuple(dr_hi),
         policy_freq=policy_freq,
-        position_limits=base.optional_box(kw.pop("position_limits", None), 3, "position_limits"),
-        orientation_limits=base.optional_box(orientation_limits, 3, "orientation_limits"),
         interpolation=interpolation,
         ramp_ratio=ramp_ratio,
         input_type=input_type,
         input_ref_frame=frame,
         uncouple_pos_ori=bool(kw.pop("uncouple_pos_ori", True)),
         nullspace_kp=nullspace_kp,
-        pinv_rtol=pinv_rtol,
-        pinv_method=pinv_method,
         quirks=quirks,
     )
     return ctrl, kw
