@@ -2,11 +2,18 @@
 
     python benchmarks/gradients.py                          # B=1024 Panda arms, 100 policy steps, nested checkpoints
     python benchmarks/gradients.py --checkpoint nested policy_step none --steps 10
+    python benchmarks/gradients.py --solver implicit unrolled --batch 256 --steps 20   # the solver's derivative
 
 The task: OSC_POSE (absolute input, the shipped Panda with its gripper) tracks one random target pose per
 arm for ``--steps`` policy steps of 25 substeps; the loss is the mean squared end-effector position error
 over the policy steps plus a torque penalty. The gradient is ``jax.value_and_grad`` of that loss w.r.t.
 every arm's ``kp`` (6,), ``damping_ratio`` (6,) and target actions (steps, 7), vmapped over arms.
+
+``--solver``: ``implicit`` is what ships (MJX's 5-iteration Newton solve, its implicit derivative,
+:mod:`mjx_ctrl.constraint_solve`); ``unrolled`` is the alternative the library does not take: one Newton
+iteration (``opt.iterations = 1``, no while_loop), differentiated through MJX's solve as it is. With both,
+it also prints how far the one-iteration trajectory moves from the shipped one (end-effector position, per
+policy step) and how the two gradients differ (relative norm, cosine).
 
 Each checkpoint mode runs in its own process, so ``peak RSS`` is that mode's own (compile included);
 ``XLA temp`` is the compiled program's scratch memory (``memory_analysis``), known before running.
@@ -22,24 +29,32 @@ import platform
 import resource
 import subprocess
 import sys
+import tempfile
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
-def _setup(batch: int, steps: int, substeps: int, dtype: str, checkpoint):
+def _setup(batch: int, steps: int, substeps: int, dtype: str, checkpoint, solver: str = "implicit"):
     import jax
     import jax.numpy as jnp
     import numpy as np
-    from mujoco import mjx
 
-    import mjx_ctrl
+    import mjx_ctrl  # before mujoco.mjx: keeps MJX's optional-backend import notices quiet
     from mjx_ctrl import differentiable, models, sim
+    from mujoco import mjx
 
     if dtype == "float64":
         jax.config.update("jax_enable_x64", True)
     mj = models.panda()
     arm, grip = models.panda_arms(mj)
+    if solver == "unrolled":
+        # The alternative not shipped: one Newton iteration (MJX then runs no while_loop) differentiated
+        # through MJX's own solve and line search, instead of the 5-iteration solve's implicit derivative.
+        from mjx_ctrl import constraint_solve
+
+        mj.opt.iterations = 1
+        constraint_solve.solve = mjx.solve
     m = mjx.put_model(mj)
     ctrl = mjx_ctrl.make("OSC_POSE", arm, input_type="absolute", input_ref_frame="world")
     g = mjx_ctrl.make("GRIP", grip)
@@ -71,12 +86,22 @@ def _setup(batch: int, steps: int, substeps: int, dtype: str, checkpoint):
     def loss(p):
         return jnp.mean(jax.vmap(one)(p, d0, target))
 
+    def trajectory(p):
+        """End-effector positions (B, steps, 3) m of the forward rollout."""
+        def tr(p, d):
+            states = (ctrl.init(m, d, kp=p["kp"], damping_ratio=p["damping_ratio"]), g.init(m, d))
+            return sim.rollout(m, d, stack, states, p["actions"], substeps,
+                               observe=lambda m_, d_: d_.site_xpos[arm.site_id])[2]
+        return jax.vmap(tr)(p, d0)
+
+    loss.trajectory = trajectory
     return jax, params, loss
 
 
 def run_one(a) -> dict:
-    jax, params, loss = _setup(a.batch, a.steps, a.substeps, a.dtype, a.checkpoint)
-    row = dict(checkpoint=a.checkpoint, batch=a.batch, steps=a.steps, substeps=a.substeps, dtype=a.dtype)
+    jax, params, loss = _setup(a.batch, a.steps, a.substeps, a.dtype, a.checkpoint, a.solver)
+    row = dict(checkpoint=a.checkpoint, batch=a.batch, steps=a.steps, substeps=a.substeps, dtype=a.dtype,
+               solver=a.solver)
     t = time.perf_counter()
     fwd = jax.jit(loss).lower(params).compile()
     row["compile_forward_s"] = time.perf_counter() - t
@@ -104,6 +129,11 @@ def run_one(a) -> dict:
         ts.append(time.perf_counter() - t)
     row["grad_s"] = min(ts)
     row["ratio"] = row["grad_s"] / row["forward_s"]
+    if a.save_grad:
+        import numpy as np
+
+        x = jax.jit(loss.trajectory)(params)
+        np.savez(a.save_grad, x=np.asarray(x), **{k: np.asarray(v) for k, v in grad.items()}, loss=float(val))
     row["finite"] = bool(all(bool(jax.numpy.all(jax.numpy.isfinite(x))) for x in jax.tree.leaves(grad)))
     row["peak_rss_gib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
     row["device"] = str(jax.devices()[0].device_kind)
@@ -120,30 +150,53 @@ def main():
     p.add_argument("--checkpoint", nargs="+", default=["nested"],
                    choices=["nested", "policy_step", "substep", "none"])
     p.add_argument("--repeats", type=int, default=1)
+    p.add_argument("--solver", nargs="+", default=["implicit"], choices=["implicit", "unrolled"],
+                   help="implicit: the shipped 5-iteration solve with its implicit derivative; unrolled: "
+                        "opt.iterations = 1 differentiated through MJX's solve (compared: trajectory and gradient)")
+    p.add_argument("--save-grad", default=None, help=argparse.SUPPRESS)
     p.add_argument("--compile-only", action="store_true", help="compile and report XLA temp memory only")
     p.add_argument("--json", default=None)
     p.add_argument("--one", action="store_true", help=argparse.SUPPRESS)
     a = p.parse_args()
     if a.one:
-        a.checkpoint = a.checkpoint[0]
+        a.checkpoint, a.solver = a.checkpoint[0], a.solver[0]
         print("ROW " + json.dumps(run_one(a)), flush=True)
         return
-    rows = []
-    for mode in a.checkpoint:
-        cmd = [sys.executable, __file__, "--one", "--checkpoint", mode] + sum(
-            ([f"--{k}", str(getattr(a, k))] for k in ("batch", "steps", "substeps", "dtype", "repeats")), [])
-        if a.compile_only:
-            cmd.append("--compile-only")
-        out = subprocess.run(cmd, capture_output=True, text=True)
-        row = next((json.loads(l[4:]) for l in out.stdout.splitlines() if l.startswith("ROW ")), None)
-        if row is None:
-            row = dict(checkpoint=mode, error=(out.stderr.strip().splitlines() or ["?"])[-1])
-        rows.append(row)
-        print(json.dumps(row), flush=True)
-    keys = ["checkpoint", "batch", "steps", "dtype", "compile_forward_s", "compile_grad_s", "forward_s", "grad_s",
+    rows, saved = [], {}
+    tmp = tempfile.mkdtemp()
+    for solver in a.solver:
+        for mode in a.checkpoint:
+            saved[solver, mode] = os.path.join(tmp, f"{solver}_{mode}.npz")
+            cmd = [sys.executable, __file__, "--one", "--checkpoint", mode, "--solver", solver] + (
+                ["--save-grad", saved[solver, mode]] if len(a.solver) > 1 else []) + sum(
+                ([f"--{k}", str(getattr(a, k))] for k in ("batch", "steps", "substeps", "dtype", "repeats")), [])
+            if a.compile_only:
+                cmd.append("--compile-only")
+            out = subprocess.run(cmd, capture_output=True, text=True)
+            row = next((json.loads(l[4:]) for l in out.stdout.splitlines() if l.startswith("ROW ")), None)
+            if row is None:
+                row = dict(checkpoint=mode, solver=solver, error=(out.stderr.strip().splitlines() or ["?"])[-1])
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    if len(a.solver) > 1 and not a.compile_only:
+        import numpy as np
+
+        for mode in a.checkpoint:
+            ref, alt = (np.load(saved[s, mode]) for s in ("implicit", "unrolled"))
+            err = np.linalg.norm(alt["x"] - ref["x"], axis=-1)  # (B, steps) m
+            cmp = dict(checkpoint=mode, ee_error_mean_mm=1e3 * float(err.mean()),
+                       ee_error_p95_mm=1e3 * float(np.percentile(err, 95)), ee_error_max_mm=1e3 * float(err.max()),
+                       loss_implicit=float(ref["loss"]), loss_unrolled=float(alt["loss"]))
+            for k in ("kp", "damping_ratio", "actions"):
+                g0, g1 = ref[k], alt[k]
+                cmp[f"grad_{k}_rel_diff"] = float(np.linalg.norm(g1 - g0) / np.linalg.norm(g0))
+                cmp[f"grad_{k}_cosine"] = float(np.sum(g0 * g1) / (np.linalg.norm(g0) * np.linalg.norm(g1)))
+            rows.append(dict(comparison="unrolled vs implicit", **cmp))
+            print(json.dumps(rows[-1]), flush=True)
+    keys = ["solver", "checkpoint", "batch", "steps", "dtype", "compile_forward_s", "compile_grad_s", "forward_s", "grad_s",
             "ratio", "xla_temp_gib", "peak_rss_gib", "finite"]
     print("| " + " | ".join(keys) + " |\n|" + "---|" * len(keys))
-    for r in rows:
+    for r in (r for r in rows if "comparison" not in r):
         print("| " + " | ".join(f"{r[k]:.3g}" if isinstance(r.get(k), float) else str(r.get(k, "")) for k in keys) + " |")
     if a.json:
         with open(a.json, "w") as f:

@@ -9,7 +9,8 @@ Sections:
 * **controller**: a controller's ``torque`` alone from a prepared ``mjx.Data`` (site pose and
   velocity, ``mjx.jac``, ``mjx.full_m``, Λ, nullspace, torques), vmapped over B arms: arm-evals/s
   per jitted call (dispatch included), and the device time of one evaluation inside a jitted loop
-  (what it costs inside ``lax.scan``, as in the substep loop).
+  (what it costs inside ``lax.scan``, as in the substep loop); the state distributions of one compiled
+  function are timed in alternation, three rounds, and each row keeps its best round.
 * **loop**: one jitted 20 Hz policy step (goal on substep 0, 25 controlled substeps of 2 ms in
   ``lax.scan``, the split MJX step), vmapped over B worlds: substeps/s and policy steps/s, with the
   controller and with the same substeps replaying the controlled run's ctrl (the same trajectory, so
@@ -180,9 +181,10 @@ def full_state(mj, arm, q, qd):
 
 
 def bench_controllers(batches, names, dtypes, log, save=lambda: None, rows=None, robots=("panda",),
-                      distributions=("home_0.2",), robot_batches=None):
+                      distributions=("home_0.2",), robot_batches=None, rounds=3):
     """Controller-alone rows for every robot x state distribution x controller x dtype x batch. One
-    compile per (robot, controller, dtype, batch): the distributions only change the data.
+    compile per (robot, controller, dtype, batch): the distributions only change the data. Each row is the
+    best of ``rounds`` rounds timed in alternation with the other distributions (all rounds in the JSON).
     ``robot_batches`` maps a robot to its own batch sizes (default: ``batches``)."""
     import jax
     import jax.numpy as jnp
@@ -216,24 +218,33 @@ def bench_controllers(batches, names, dtypes, log, save=lambda: None, rows=None,
                     d_first = jax.tree.map(lambda x: x[:B], data[distributions[0]])
                     s_first = jax.jit(jax.vmap(init))(d_first)
                     f, comp = _compile(jax.jit(one), s_first, d_first)
-                    n = None
-                    loop = None
+                    args = {}
                     for dist in distributions:
                         d = jax.tree.map(lambda x: x[:B], data[dist])
-                        s = jax.jit(jax.vmap(init))(d)
-                        dt = _time_compiled(f, s, d)
-                        if loop is None:
-                            n = int(min(200, max(5, 0.05 / dt)))  # ~50 ms of work per timed call
-                            loop, _ = _compile(jax.jit(functools.partial(_in_loop, one, n)), s, d)
-                        dt_loop = _time_compiled(loop, s, d, max_iters=20)
+                        args[dist] = (jax.jit(jax.vmap(init))(d), d)
+                    n = int(min(200, max(5, 0.05 / _time_compiled(f, s_first, d_first, min_time=0.1))))
+                    loop, _ = _compile(jax.jit(functools.partial(_in_loop, one, n)), s_first, d_first)
+                    # The distributions are timed in alternation, `rounds` rounds, each distribution's best
+                    # round kept: the shared CPU's slow phases (up to 2x, lasting seconds) then fall on every
+                    # distribution alike instead of on whichever was timed during one.
+                    call = {dist: [] for dist in distributions}
+                    in_loop = {dist: [] for dist in distributions}
+                    for _ in range(rounds):
+                        for dist in distributions:
+                            call[dist].append(_time_compiled(f, *args[dist], min_time=0.2))
+                            in_loop[dist].append(_time_compiled(loop, *args[dist], min_time=0.2, max_iters=10) / n)
+                    for dist in distributions:
+                        dt, dt_loop = min(call[dist]), min(in_loop[dist])
                         row = {"section": "controller", "robot": robot, "distribution": dist, "controller": name,
                                "dtype": dtype, "batch": B, "compile_s": comp, "us_per_call": dt * 1e6,
-                               "arm_evals_per_s": B / dt, "us_in_loop": dt_loop / n * 1e6}
+                               "arm_evals_per_s": B / dt, "us_in_loop": dt_loop * 1e6, "rounds": rounds,
+                               "us_per_call_rounds": [t * 1e6 for t in call[dist]]}
                         rows.append(row)
                         save()
                         log(f"controller {robot:5s} {dist:9s} {name:14s} {dtype}  B={B:6d}  "
                             f"{B / dt / 1e6:8.3f} M arm-evals/s  {dt * 1e3:8.3f} ms/call  "
-                            f"{dt_loop / n * 1e3:8.3f} ms/eval in a loop  compile {comp:5.1f} s")
+                            f"{dt_loop * 1e3:8.3f} ms/eval in a loop  compile {comp:5.1f} s  "
+                            f"(rounds: {' '.join(f'{t * 1e3:.2f}' for t in call[dist])} ms)")
     jax.config.update("jax_enable_x64", False)
     return rows
 
@@ -327,6 +338,8 @@ def table(result) -> str:
     ref = {r["controller"]: r for r in (result.get("robosuite") or {}).get("rows", [])}
     lines = [f"Device: {result['device']['device']} ({result['device']['platform']}), jax "
              f"{result['device']['jax']}, {result['date']}", "",
+             "Controller rows: the best of the rounds timed in alternation over the state distributions "
+             "(`us_per_call_rounds` in the JSON).", "",
              "| controller alone | arm | states | dtype | B | arm-evals/s | µs per call | µs per eval in a loop | "
              "× robosuite per arm | compile s |",
              "|---|---|---|---|---|---|---|---|---|---|"]
@@ -432,6 +445,8 @@ def merge(paths, out, tag):
 
 
 def main():
+    import mjx_ctrl  # noqa: F401 - first: sets its XLA:CPU flags and keeps MJX's optional-backend notices quiet
+
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--quick", action="store_true", help="small sizes (B up to 256), for a smoke run")
     p.add_argument("--batch", type=int, nargs="+", default=None, help="controller-alone batch sizes")

@@ -24,10 +24,10 @@ import json
 import jax
 import jax.numpy as jnp
 import numpy as np
-from mujoco import mjx
 
-import mjx_ctrl
+import mjx_ctrl  # before mujoco.mjx: keeps MJX's optional-backend import notices quiet
 from mjx_ctrl import differentiable, models, sim
+from mujoco import mjx
 
 
 @functools.lru_cache(maxsize=None)

@@ -306,6 +306,59 @@ def test_closed_loop_force_feedback():
             np.testing.assert_allclose(tau_c[0] - tau_o[0], expect, rtol=1e-9, atol=1e-10)
 
 
+@functools.partial(jax.jit, static_argnums=(0, 4))
+def _ramp(ctrl, m, d, action, n, init_kw):
+    """init -> set_goal -> ``n`` torque calls at a fixed state: the torques (n, B, nj) and the final state."""
+    def one(d, a, kw):
+        s = ctrl.set_goal(ctrl.init(m, d, **kw), m, d, a)
+        taus = []
+        for _ in range(n):
+            tau, s = ctrl.torque(s, m, d)
+            taus.append(tau)
+        return jnp.stack(taus), s
+
+    taus, s = jax.vmap(one)(d, action, init_kw)
+    return jnp.swapaxes(taus, 0, 1), s
+
+
+def test_interpolation_ramps_pose_and_wrench():
+    """``interpolation="linear"``: over ``total_steps`` substeps (5 at robosuite's ramp_ratio 0.2, 500 Hz
+    control, 20 Hz policy) the position and the wrench targets move by equal fractions from the values
+    commanded last, the orientation by slerp; substep k's torque is the torque of the same controller
+    without interpolation given the k-th intermediate target (a tilted task frame, z force + the rest motion)."""
+    from mjx_ctrl import rotations
+
+    with precision("float64"):
+        m, d = _mjx(["free"])
+        mj = _model()
+        sel = np.array([0, 0, 1.0, 0, 0, 0])
+        plain = _framed("site:tilted")
+        ramped = _framed("site:tilted", interpolation="linear")
+        total = int(ramped.total_steps)
+        assert total == 5
+        s0 = jax.jit(jax.vmap(lambda d: plain.init(m, d, **{k: v[0] for k, v in _kw(sel).items()})))(d)
+        p0, r0 = np.asarray(s0.goal_pos[0]), np.asarray(s0.goal_ori[0])
+        goal_p = p0 + np.array([0.04, -0.03, 0.02])
+        goal_r = np.asarray(rotations.axis_angle_to_mat(jnp.asarray([0.2, -0.1, 0.3]))) @ r0
+        w = np.array([0.0, 0.0, -8.0, 0.0, 0.0, 0.0])
+        act = np.concatenate([goal_p, np.asarray(rotations.mat_to_axis_angle(jnp.asarray(goal_r))), w])
+        taus, s = _ramp(ramped, m, d, _tile(act, 1), total + 1, _kw(sel))
+        q0, q1 = rotations.mat_to_quat(jnp.asarray(r0)), rotations.mat_to_quat(jnp.asarray(goal_r))
+        for k in range(1, total + 2):
+            f = min(k / total, 1.0)
+            r_k = np.asarray(rotations.quat_to_mat(rotations.quat_slerp(q0, q1, f)))
+            a_k = np.concatenate([p0 + f * (goal_p - p0), np.asarray(rotations.mat_to_axis_angle(jnp.asarray(r_k))),
+                                  f * w])
+            tau_k, _ = _run(plain, m, d, _tile(a_k, 1), _kw(sel))
+            np.testing.assert_allclose(taus[k - 1], tau_k, rtol=1e-9, atol=1e-9)
+        tau_goal, _ = _run(plain, m, d, _tile(act, 1), _kw(sel))
+        assert np.abs(taus[0] - tau_goal).max() > 1.0  # the ramp matters at the first substep
+        np.testing.assert_allclose(s.interp_wrench.last[0], w, atol=1e-12)
+        # a new goal ramps from the wrench commanded last (here the previous goal, reached)
+        s2 = jax.jit(jax.vmap(lambda s, d, a: ramped.set_goal(s, m, d, a)))(s, d, _tile(np.concatenate([act[:6], 0 * w]), 1))
+        np.testing.assert_allclose(s2.interp_wrench.start[0], w, atol=1e-12)
+
+
 # -- robustness and gradients ----------------------------------------------------------------------------
 def test_singular_pose_and_nan_targets_stay_finite():
     """Float32 (the default path): a batch of a free, a singular (stretched) and a contact arm under closed-loop
@@ -403,7 +456,9 @@ def test_action_layout_and_defaults():
     (dict(body_offset=(0.0, 0.1)), "body_offset"),
     (dict(body_offset=(0, 0, 0, 0, 0, 0, 0)), "body_offset"),
     (dict(wrench_limits=(10, -10)), "wrench_limits"),
-    (dict(interpolation="linear"), "interpolation"),
+    (dict(interpolation="cubic"), "interpolation"),
+    (dict(interpolation="linear", ramp_ratio=0.0), "ramp_ratio"),
+    (dict(interpolation="linear", policy_freq=-20), "policy_freq"),
     (dict(kp=400), "kp"),
 ])
 def test_bad_options_name_the_field(kw, field):

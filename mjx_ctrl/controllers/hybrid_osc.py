@@ -36,6 +36,11 @@ Actions ``[gains, pose(6), wrench(6)]``: ``gains`` as OSC_POSE (none for ``fixed
 ``input_min/max``, scaled to ``output_min/max``: m, rad axis-angle about the task axes) or absolute
 (position m, axis-angle rad, in the task frame); ``wrench`` absolute, task axes, N and N·m about the
 control point, clipped to ``wrench_limits``. A non-finite action is ignored (goal, gains and wrench stay).
+
+``interpolation="linear"`` ramps the targets over ``total_steps = ceil(ramp_ratio · controller_freq /
+policy_freq)`` substeps (robosuite's ramp length): position and wrench by equal fractions, orientation by
+slerp, each from the value commanded last (robosuite's interpolator restarts from its previous goal, a quirk
+kept only for OSC_POSE parity). Ramping the wrench softens the step of a new force target at contact.
 """
 
 from __future__ import annotations
@@ -49,7 +54,7 @@ import numpy as np
 from mujoco import mjx
 
 from mjx_ctrl import arm as arm_lib
-from mjx_ctrl import base, compat, rotations, wrench
+from mjx_ctrl import base, compat, interpolators, rotations, wrench
 from mjx_ctrl.controllers import opspace, osc
 from mjx_ctrl.linalg import mm, mv, tmv
 
@@ -78,6 +83,9 @@ class HybridOSCState(NamedTuple):
     frame_pos: jnp.ndarray  # (3,) task frame origin in the world (m), refreshed on every call
     frame_ori: jnp.ndarray  # (3, 3) task frame rotation (task -> world)
     goal_update_mode: jnp.ndarray  # int32: 0 achieved, 1 desired
+    interp_pos: interpolators.InterpState  # (3,) goal position ramp, task frame (m)
+    interp_ori: interpolators.InterpState  # (4,) goal orientation ramp, task frame quaternion (w, x, y, z)
+    interp_wrench: interpolators.InterpState  # (6,) wrench target ramp, task axes (N, N·m)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -121,6 +129,9 @@ class HybridOSC(base.Controller):
     nullspace_kp: float = 10.0
     nullspace_damping_ratio: float = 1.0
     body_offset: Optional[tuple[float, ...]] = None  # (7,) [pos (3) m, quat (w, x, y, z)] in the EE site frame
+    interpolation: Optional[str] = None  # None or "linear" (position, slerp orientation, wrench)
+    ramp_ratio: float = 0.2
+    policy_freq: float = 20.0
     pinv_rtol: Optional[float] = None
     pinv_method: str = "qr"
     quirks: compat.Quirks = compat.ROBOSUITE
@@ -142,6 +153,11 @@ class HybridOSC(base.Controller):
         elif self.impedance_mode == "variable_kp":
             lo, hi = [np.asarray(self.kp_min)] + lo, [np.asarray(self.kp_max)] + hi
         return np.concatenate(lo), np.concatenate(hi)
+
+    @property
+    def total_steps(self) -> float:
+        """Substeps of a goal ramp: ``ceil(ramp_ratio * controller_freq / policy_freq)`` (as robosuite's)."""
+        return interpolators.total_steps(self.ramp_ratio, 1.0 / self.arm.timestep, self.policy_freq)
 
     @property
     def _n_gains(self) -> int:
@@ -257,15 +273,21 @@ class HybridOSC(base.Controller):
             frame_pos=jnp.zeros(3, dt) if frame_pos is None else jnp.asarray(frame_pos, dt),
             frame_ori=jnp.eye(3, dtype=dt) if frame_ori is None else jnp.asarray(frame_ori, dt).reshape(3, 3),
             goal_update_mode=jnp.asarray(base.goal_mode_id(goal_update_mode), jnp.int32),
+            interp_pos=interpolators.init(jnp.zeros(3, dt)),
+            interp_ori=interpolators.init(jnp.asarray([1.0, 0.0, 0.0, 0.0], dt)),
+            interp_wrench=interpolators.init(jnp.zeros(6, dt)),
         )
         return self.reset_goal(s, m, d, goal_update_mode)
 
     def reset_goal(self, s: HybridOSCState, m, d, goal_update_mode: str = "achieved") -> HybridOSCState:
-        """Goal := the current control-point pose (task frame), force integral := 0."""
+        """Goal := the current control-point pose (task frame), force integral := 0; the ramps (with
+        ``interpolation``) stop there: pose at the goal, wrench at the current target."""
         s = self._refresh(s, d)
         gp, go = self.current_pose(s, self.control_point(m, d))
         return s._replace(goal_pos=gp, goal_ori=go, force_integral=jnp.zeros_like(s.force_integral),
-                          goal_update_mode=jnp.asarray(base.goal_mode_id(goal_update_mode), jnp.int32))
+                          goal_update_mode=jnp.asarray(base.goal_mode_id(goal_update_mode), jnp.int32),
+                          interp_pos=interpolators.init(gp), interp_ori=interpolators.init(rotations.mat_to_quat(go)),
+                          interp_wrench=interpolators.init(s.wrench))
 
     def set_force_axes(self, s: HybridOSCState, force_axes) -> HybridOSCState:
         """New selection (6,) (1 force, 0 motion, task axes); the force integral restarts on the axes that
@@ -306,7 +328,22 @@ class HybridOSC(base.Controller):
             goal_ori = self._limit_ori(rotations.axis_angle_to_mat(pose[3:]))
         w = jnp.clip(w, jnp.asarray(self.wrench_min, dt), jnp.asarray(self.wrench_max, dt))
         s = s._replace(goal_pos=goal_pos, goal_ori=goal_ori, wrench=w)
+        if self.interpolation is not None:  # each ramp starts from the value commanded last
+            s = s._replace(interp_pos=interpolators.set_goal(s.interp_pos, goal_pos, "corrected"),
+                           interp_ori=interpolators.set_goal(s.interp_ori, rotations.mat_to_quat(goal_ori), "corrected"),
+                           interp_wrench=interpolators.set_goal(s.interp_wrench, w, "corrected"))
         return base.select(ok, s, s0)
+
+    def _targets(self, s: HybridOSCState) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray, HybridOSCState]:
+        """This substep's ``(goal position (3,), goal rotation (3, 3), wrench (6,))`` in the task frame: the
+        goal itself, or with ``interpolation`` the ramps' next values (the state advanced)."""
+        if self.interpolation is None:
+            return s.goal_pos, s.goal_ori, s.wrench, s
+        total = self.total_steps
+        p, ip = interpolators.linear(s.interp_pos, total, "corrected")
+        q, io = interpolators.slerp(s.interp_ori, total)
+        w, iw = interpolators.linear(s.interp_wrench, total, "corrected")
+        return p, rotations.quat_to_mat(q), w, s._replace(interp_pos=ip, interp_ori=io, interp_wrench=iw)
 
     # -- the torque ---------------------------------------------------------------------------------
     def measured_wrench(self, s: HybridOSCState, m, d, a: Optional[arm_lib.ArmState] = None) -> jnp.ndarray:
@@ -321,14 +358,14 @@ class HybridOSC(base.Controller):
         """Joint torques (n,) N·m, before the ctrlrange clip, and the advanced state (force integral)."""
         s = self._refresh(s, d)
         a = self.control_point(m, d)
-        x_d, r_d = self.goal_world(s)
+        goal_pos, goal_ori, w_d, s = self._targets(s)
+        x_d, r_d = self.goal_world(s._replace(goal_pos=goal_pos, goal_ori=goal_ori))
         v_f, w_f = self._frame_velocity(m, d, a.pos)
         e = self._to_task(s, jnp.concatenate([x_d - a.pos, rotations.orientation_error(r_d, a.rot)]))
         edot = self._to_task(s, -jnp.concatenate([a.vel - v_f, a.omega - w_f]))
         sf = s.force_axes
         sm = 1.0 - sf
         acc = self._to_world(s, sm * (s.kp * e + s.kd * edot) + sf * (s.force_kd * edot))
-        w_d = s.wrench
         if self.force_control == "closed_loop":
             err = w_d - self.measured_wrench(s, m, d, a)
             lim = jnp.asarray(self.force_integral_limit, w_d.dtype)
@@ -400,18 +437,22 @@ def make(arm: arm_lib.Arm, model: Optional[mujoco.MjModel] = None, **kw):
     ``decoupling`` ["block" = robosuite's ``uncouple_pos_ori=True``] | "full" | "none";
     ``nullspace`` ["initial"] | "posture" | "center" | "none"; ``nullspace_posture`` (n,);
     ``nullspace_kp`` [10]; ``nullspace_damping_ratio`` [1]; ``body_offset`` [None]: 3 (m) or 7 values
-    (pos, quat w x y z) in the EE site frame.
+    (pos, quat w x y z) in the EE site frame; ``interpolation`` [None] | "linear" with ``ramp_ratio`` [0.2]
+    and ``policy_freq`` [20] Hz (module doc).
 
     Raises:
       ValueError: naming the field of an invalid value or combination.
     """
     if arm.site_id < 0:
         raise ValueError(f"site: {NAME} needs an end-effector site")
-    if kw.get("interpolation") is not None:
-        raise ValueError(f"interpolation: {NAME} has no goal interpolator (use None)")
-    kw.pop("interpolation", None)
-    for k in ("ramp_ratio", "policy_freq"):  # interpolator settings: meaningless without one
-        kw.pop(k, None)
+    interpolation = kw.pop("interpolation", None)
+    base.check_choice(interpolation, (None, "linear"), "interpolation")
+    ramp_ratio = float(kw.pop("ramp_ratio", 0.2))
+    if not 0.0 < ramp_ratio <= 1.0:
+        raise ValueError(f"ramp_ratio: expected a value in (0, 1], got {ramp_ratio}")
+    policy_freq = float(kw.pop("policy_freq", 20.0))
+    if not (np.isfinite(policy_freq) and policy_freq > 0.0):
+        raise ValueError(f"policy_freq: expected a positive frequency (Hz), got {policy_freq}")
     impedance_mode = kw.pop("impedance_mode", "fixed")
     base.check_choice(impedance_mode, base.IMPEDANCE_MODES, "impedance_mode")
     input_type = kw.pop("input_type", "delta")
@@ -494,7 +535,7 @@ def make(arm: arm_lib.Arm, model: Optional[mujoco.MjModel] = None, **kw):
         force_kp=base.as_tuple(fkp), force_ki=base.as_tuple(fki), force_kd=base.as_tuple(fkd),
         force_integral_limit=base.as_tuple(flim), force_source=source, decoupling=decoupling,
         nullspace=nullspace, nullspace_posture=posture, nullspace_kp=nkp, nullspace_damping_ratio=ndr,
-        body_offset=offset,
+        body_offset=offset, interpolation=interpolation, ramp_ratio=ramp_ratio, policy_freq=policy_freq,
         quirks=compat.resolve(kw.pop("quirks", "robosuite")),
     )
     return ctrl, kw
