@@ -21,7 +21,7 @@ SMOOTH = compat.Quirks(goal_ori_float32=False)  # robosuite's float32 goal round
 T, S = 2, 3  # policy steps, substeps per policy step
 
 
-def _loss_fn(m0, stack, ctrl, d0, observe_body):
+def _loss_fn(m0, stack, ctrl, d0, observe_body, checkpoint="nested"):
     arm = ctrl.arm
     qi = np.asarray(arm.qpos_idx)
 
@@ -35,7 +35,8 @@ def _loss_fn(m0, stack, ctrl, d0, observe_body):
         def obs(m_, d_):
             return d_.site_xpos[arm.site_id], d_.qpos[qi], d_.xpos[observe_body]
 
-        d, _, (x, q, b) = differentiable.rollout(m, d, stack, states, p["actions"], S, observe=obs)
+        d, _, (x, q, b) = differentiable.rollout(m, d, stack, states, p["actions"], S, observe=obs,
+                                                 checkpoint=checkpoint)
         return (jnp.sum((x - jnp.array([0.45, 0.1, 1.05])) ** 2) + 0.1 * jnp.sum((q - p["q"]) ** 2)
                 + jnp.sum(b ** 2) + 1e-3 * jnp.sum(d.qvel ** 2) + 1e-6 * jnp.sum(d.ctrl ** 2))
 
@@ -79,7 +80,9 @@ def test_rollout_gradients_panda_cube_scene():
     """The Panda + table + cube scene (OSC_POSE + GRIP, the cube resting on the table): gradients of a loss
     over 2 policy steps w.r.t. actions, kp, damping ratio, nullspace kp, initial joints (per world) and link
     masses, joint damping, armature, friction loss (shared) equal central differences to 1e-4 relative at a
-    regular pose; world 1 sits at the exactly stretched (singular) Panda and its gradients are finite."""
+    regular pose; world 1 sits at the exactly stretched (singular) Panda and its gradients are finite.
+    Without rematerialisation (``checkpoint=None``: the same values; it compiles in 190 s instead of 236 s on
+    the 2-core CPU); the UR5e test below runs the default ``"nested"``."""
     with precision("float64"):
         mj = models.panda_cube()
         arm, grip = models.panda_arms(mj)
@@ -88,7 +91,7 @@ def test_rollout_gradients_panda_cube_scene():
         stack = sim.Stack.of(ctrl, mjx_ctrl.make("GRIP", grip))
         d0 = mjx.make_data(m0).replace(qpos=jnp.asarray(mj.key_qpos[mj.key(models.SCENE_KEYFRAME).id]))
         cube = mj.body(models.CUBE_BODY).id
-        vg = _loss_fn(m0, stack, ctrl, d0, cube)
+        vg = _loss_fn(m0, stack, ctrl, d0, cube, checkpoint=None)
         rng = np.random.default_rng(0)
         q = np.stack([np.asarray(models.PANDA_INIT_QPOS) + rng.normal(0, 0.1, 7), models.PANDA_STRETCHED_QPOS])
         p = _world_params(ctrl, q, stack.action_dim, rng)
