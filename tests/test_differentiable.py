@@ -81,8 +81,8 @@ def test_rollout_gradients_panda_cube_scene():
     over 2 policy steps w.r.t. actions, kp, damping ratio, nullspace kp, initial joints (per world) and link
     masses, joint damping, armature, friction loss (shared) equal central differences to 1e-4 relative at a
     regular pose; world 1 sits at the exactly stretched (singular) Panda and its gradients are finite.
-    Without rematerialisation (``checkpoint=None``: the same values; traced and compiled in 190 s instead of 236 s, once, on
-    the 2-core CPU); the UR5e test below runs the default ``"nested"``."""
+    Without rematerialisation (``checkpoint=None``: the same values; traced and compiled in 190 s instead
+    of 236 s, once, on the 2-core CPU); the UR5e test below runs the default ``"nested"``."""
     with precision("float64"):
         mj = models.panda_cube()
         arm, grip = models.panda_arms(mj)
