@@ -19,10 +19,10 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
-from mujoco import mjx  # noqa: E402
 
-import mjx_ctrl  # noqa: E402
+import mjx_ctrl  # noqa: E402  (before mujoco.mjx: keeps MJX's optional-backend import notices quiet)
 from mjx_ctrl import models, sim  # noqa: E402
+from mujoco import mjx  # noqa: E402
 
 FIXTURES = os.path.join(os.path.dirname(__file__), "fixtures", "robosuite")
 
