@@ -94,12 +94,11 @@ def _setup(batch: int, steps: int, substeps: int, dtype: str, checkpoint, solver
                                observe=lambda m_, d_: d_.site_xpos[arm.site_id])[2]
         return jax.vmap(tr)(p, d0)
 
-    loss.trajectory = trajectory
-    return jax, params, loss
+    return jax, params, loss, trajectory
 
 
 def run_one(a) -> dict:
-    jax, params, loss = _setup(a.batch, a.steps, a.substeps, a.dtype, a.checkpoint, a.solver)
+    jax, params, loss, trajectory = _setup(a.batch, a.steps, a.substeps, a.dtype, a.checkpoint, a.solver)
     row = dict(checkpoint=a.checkpoint, batch=a.batch, steps=a.steps, substeps=a.substeps, dtype=a.dtype,
                solver=a.solver)
     t = time.perf_counter()
@@ -132,7 +131,7 @@ def run_one(a) -> dict:
     if a.save_grad:
         import numpy as np
 
-        x = jax.jit(loss.trajectory)(params)
+        x = jax.jit(trajectory)(params)
         np.savez(a.save_grad, x=np.asarray(x), **{k: np.asarray(v) for k, v in grad.items()}, loss=float(val))
     row["finite"] = bool(all(bool(jax.numpy.all(jax.numpy.isfinite(x))) for x in jax.tree.leaves(grad)))
     row["peak_rss_gib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20

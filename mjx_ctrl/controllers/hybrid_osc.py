@@ -445,14 +445,7 @@ def make(arm: arm_lib.Arm, model: Optional[mujoco.MjModel] = None, **kw):
     """
     if arm.site_id < 0:
         raise ValueError(f"site: {NAME} needs an end-effector site")
-    interpolation = kw.pop("interpolation", None)
-    base.check_choice(interpolation, (None, "linear"), "interpolation")
-    ramp_ratio = float(kw.pop("ramp_ratio", 0.2))
-    if not 0.0 < ramp_ratio <= 1.0:
-        raise ValueError(f"ramp_ratio: expected a value in (0, 1], got {ramp_ratio}")
-    policy_freq = float(kw.pop("policy_freq", 20.0))
-    if not (np.isfinite(policy_freq) and policy_freq > 0.0):
-        raise ValueError(f"policy_freq: expected a positive frequency (Hz), got {policy_freq}")
+    interpolation, ramp_ratio, policy_freq = osc.interpolation_fields(kw)
     impedance_mode = kw.pop("impedance_mode", "fixed")
     base.check_choice(impedance_mode, base.IMPEDANCE_MODES, "impedance_mode")
     input_type = kw.pop("input_type", "delta")

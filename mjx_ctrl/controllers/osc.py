@@ -330,6 +330,21 @@ class OSC(base.Controller):
         return jnp.concatenate([pos, rotations.mat_to_axis_angle(ori)])
 
 
+def interpolation_fields(kw: dict) -> tuple[Optional[str], float, float]:
+    """Pops and validates robosuite's goal-interpolation keywords: ``(interpolation, ramp_ratio,
+    policy_freq)``, i.e. None or "linear", a ramp fraction in (0, 1] of the policy period, and the policy
+    frequency (Hz, finite and > 0); ValueError naming the field."""
+    interpolation = kw.pop("interpolation", None)
+    base.check_choice(interpolation, (None, "linear"), "interpolation")
+    ramp_ratio = float(kw.pop("ramp_ratio", 0.2))
+    if not 0 < ramp_ratio <= 1:
+        raise ValueError(f"ramp_ratio: must be in (0, 1], got {ramp_ratio}")
+    policy_freq = float(kw.pop("policy_freq", 20))
+    if not (np.isfinite(policy_freq) and policy_freq > 0):
+        raise ValueError(f"policy_freq: must be a finite frequency > 0 (Hz), got {policy_freq}")
+    return interpolation, ramp_ratio, policy_freq
+
+
 def pose_command_fields(kw: dict, pose_dim: int, impedance_mode: str) -> dict:
     """Pops and validates the keyword arguments OSC_POSE and OSC_HYBRID share (robosuite's names and
     defaults): input/output ranges of delta actions, kp / damping ratio and their limits, position and
@@ -382,14 +397,7 @@ def make(arm: arm_lib.Arm, control_ori: bool = True, **kw) -> OSC:
     frame = kw.pop("input_ref_frame", "base")
     base.check_choice(frame, ("base", "world"), "input_ref_frame")
     fields = pose_command_fields(kw, pose_dim, impedance_mode)
-    interpolation = kw.pop("interpolation", None)
-    base.check_choice(interpolation, (None, "linear"), "interpolation")
-    ramp_ratio = float(kw.pop("ramp_ratio", 0.2))
-    if not 0 < ramp_ratio <= 1:
-        raise ValueError(f"ramp_ratio: must be in (0, 1], got {ramp_ratio}")
-    policy_freq = float(kw.pop("policy_freq", 20))
-    if policy_freq <= 0:
-        raise ValueError(f"policy_freq: must be > 0, got {policy_freq}")
+    interpolation, ramp_ratio, policy_freq = interpolation_fields(kw)
     quirks = compat.resolve(kw.pop("quirks", "robosuite"))
     if arm.site_id < 0:
         raise ValueError(f"site: {'OSC_POSE' if control_ori else 'OSC_POSITION'} needs an end-effector site")
