@@ -249,63 +249,65 @@ def bench_controllers(batches, names, dtypes, log, save=lambda: None, rows=None,
     return rows
 
 
-def bench_loop(batches, scenes, substeps, log, policy_steps=1, rounds=3, save=lambda: None, rows=None):
+def bench_loop(batches, scenes, substeps, log, policy_steps=1, rounds=3, save=lambda: None, rows=None,
+               impls=("jax",), graph_mode=None):
+    """Closed loop (OSC_POSE + GRIP) per scene, physics backend (``impls``: "jax" and/or "warp") and B."""
     import jax
     import jax.numpy as jnp
     from mujoco import mjx
 
     import mjx_ctrl
-    from mjx_ctrl import sim
+    from mjx_ctrl import mjwarp, sim
 
     rows = [] if rows is None else rows
-    for scene in scenes:
+    for scene, impl, B in [(s, i, b) for s in scenes for b in batches for i in impls]:
         mj, arm, grip = _panda_setup(scene)
-        m = mjx.put_model(mj)
-        d0 = mjx.make_data(m)
+        m = mjx.put_model(mj) if impl == "jax" else mjwarp.put_model(mj, graph_mode=graph_mode)
+        d0 = mjx.make_data(m) if impl == "jax" else mjwarp.make_data(mj, B)
         stack = sim.Stack.of(mjx_ctrl.make("OSC_POSE", arm), mjx_ctrl.make("GRIP", grip))
-        for B in batches:
-            qpos, qvel = _random_states(mj, B, arm=arm)
-            qpos, qvel = jnp.asarray(qpos, d0.qpos.dtype), jnp.asarray(qvel, d0.qpos.dtype)
-            d, st = jax.jit(jax.vmap(lambda q, v: sim.init(m, d0.replace(qpos=q, qvel=v), stack)))(qpos, qvel)
-            acts = jnp.asarray(
-                __import__("numpy").random.default_rng(1).uniform(-1, 1, (B, stack.action_dim)), d0.qpos.dtype)
+        qpos, qvel = _random_states(mj, B, arm=arm)
+        qpos, qvel = jnp.asarray(qpos, d0.qpos.dtype), jnp.asarray(qvel, d0.qpos.dtype)
+        d, st = jax.jit(jax.vmap(lambda q, v: sim.init(m, d0.replace(qpos=q, qvel=v), stack)))(qpos, qvel)
+        acts = jnp.asarray(
+            __import__("numpy").random.default_rng(1).uniform(-1, 1, (B, stack.action_dim)), d0.qpos.dtype)
 
-            ctrl_step = jax.jit(jax.vmap(lambda d, s, a: sim.policy_step(m, d, stack, s, a, substeps)))
+        ctrl_step = jax.jit(jax.vmap(lambda d, s, a: sim.policy_step(m, d, stack, s, a, substeps)))
 
-            def record(d, s, a):  # the controlled policy step's ctrl at every substep
-                d, s = sim.policy_step(m, d, stack, s, a, 0)  # set_goal only
+        def record(d, s, a):  # the controlled policy step's ctrl at every substep
+            d, s = sim.policy_step(m, d, stack, s, a, 0)  # set_goal only
 
-                def body(carry, _):
-                    d_, s_ = sim.substep(m, carry[0], stack, carry[1])
-                    return (d_, s_), d_.ctrl
+            def body(carry, _):
+                d_, s_ = sim.substep(m, carry[0], stack, carry[1])
+                return (d_, s_), d_.ctrl
 
-                return jax.lax.scan(body, (d, s), None, length=substeps)[1]
+            return jax.lax.scan(body, (d, s), None, length=substeps)[1]
 
-            def physics_only(d, ctrls):  # the same substeps with those ctrl replayed: same trajectory,
-                def body(d_, u):          # so the same constraint-solver work, without the controllers
-                    return sim.prepare(m, sim.finish(m, d_.replace(ctrl=u))), None
+        def physics_only(d, ctrls):  # the same substeps with those ctrl replayed: same trajectory,
+            def body(d_, u):          # so the same constraint-solver work, without the controllers
+                return sim.prepare(m, sim.finish(m, d_.replace(ctrl=u))), None
 
-                return jax.lax.scan(body, d, ctrls)[0]
+            return jax.lax.scan(body, d, ctrls)[0]
 
-            ctrls = jax.jit(jax.vmap(record))(d, st, acts)
-            phys_step = jax.jit(jax.vmap(physics_only))
-            # Compile both, then time them in alternation and keep each one's best round: on a shared or
-            # frequency-scaling machine this keeps the overhead fraction from comparing different moments.
-            f1, c1 = _compile(ctrl_step, d, st, acts)
-            f0, c0 = _compile(phys_step, d, ctrls)
-            t1, t0 = _alternate([lambda: f1(d, st, acts), lambda: f0(d, ctrls)], rounds=rounds,
-                                calls=policy_steps)
-            row = {"section": "loop", "scene": scene, "batch": B, "substeps": substeps,
-                   "compile_s": c1, "compile_physics_only_s": c0,
-                   "substeps_per_s": B * substeps / t1, "policy_steps_per_s": B / t1,
-                   "physics_only_substeps_per_s": B * substeps / t0,
-                   "controller_share": max(0.0, 1.0 - t0 / t1)}
-            rows.append(row)
-            save()
-            log(f"loop {scene:8s} B={B:6d}  {row['substeps_per_s'] / 1e3:9.1f} k substeps/s "
-                f"({row['policy_steps_per_s']:9.0f} policy steps/s)  physics only "
-                f"{row['physics_only_substeps_per_s'] / 1e3:9.1f} k/s  controller share "
-                f"{100 * row['controller_share']:5.1f} %  compile {c1:5.1f} s (physics only {c0:5.1f} s)")
+        ctrls = jax.jit(jax.vmap(record))(d, st, acts)
+        phys_step = jax.jit(jax.vmap(physics_only))
+        # Compile both, then time them in alternation and keep each one's best round: on a shared or
+        # frequency-scaling machine this keeps the overhead fraction from comparing different moments.
+        f1, c1 = _compile(ctrl_step, d, st, acts)
+        f0, c0 = _compile(phys_step, d, ctrls)
+        t1, t0 = _alternate([lambda: f1(d, st, acts), lambda: f0(d, ctrls)], rounds=rounds,
+                            calls=policy_steps)
+        row = {"section": "loop", "scene": scene, "impl": impl, "batch": B, "substeps": substeps,
+               "states": "home_0.2", **({"graph_mode": graph_mode or "default"} if impl == "warp" else {}),
+               "compile_s": c1, "compile_physics_only_s": c0,
+               "substeps_per_s": B * substeps / t1, "policy_steps_per_s": B / t1,
+               "physics_only_substeps_per_s": B * substeps / t0,
+               "controller_share": max(0.0, 1.0 - t0 / t1)}
+        rows.append(row)
+        save()
+        log(f"loop {scene:8s} {impl:4s} B={B:6d}  {row['substeps_per_s'] / 1e3:9.1f} k substeps/s "
+            f"({row['policy_steps_per_s']:9.0f} policy steps/s)  physics only "
+            f"{row['physics_only_substeps_per_s'] / 1e3:9.1f} k/s  controller share "
+            f"{100 * row['controller_share']:5.1f} %  compile {c1:5.1f} s (physics only {c0:5.1f} s)")
     return rows
 
 
@@ -350,15 +352,19 @@ def table(result) -> str:
         lines.append(f"| {r['controller']} | {r.get('robot', 'panda')} | {r.get('distribution', 'home_0.2')} | "
                      f"{r['dtype']} | {r['batch']} | {r['arm_evals_per_s']:,.0f} | "
                      f"{r['us_per_call']:,.1f} | {loop} | {ratio} | {r['compile_s']:.1f} |")
-    lines += ["", "| closed loop (OSC_POSE + GRIP) | B | substeps/s | policy steps/s | physics only substeps/s | "
-              "controller share | × robosuite env.step | compile s |", "|---|---|---|---|---|---|---|---|"]
+    lines += ["", "| closed loop (OSC_POSE + GRIP) | impl | B | substeps/s | policy steps/s | physics only substeps/s | "
+              "controller share | × robosuite env.step | compile s |", "|---|---|---|---|---|---|---|---|---|"]
     rs = ref.get("OSC_POSE")
     for r in result["loop"]:
         ratio = _ratio(r['policy_steps_per_s'] / rs['env_steps_per_s']) if rs else "–"
         name = "Panda" if r["scene"] == "arm" else "Panda + table + cube"
-        lines.append(f"| {name} | {r['batch']} | {r['substeps_per_s']:,.0f} | {r['policy_steps_per_s']:,.0f} | "
-                     f"{r['physics_only_substeps_per_s']:,.0f} | {100 * r['controller_share']:.1f} % | {ratio} | "
-                     f"{r['compile_s']:.1f} |")
+        phys, share = (("– (note)", "–") if r.get("note") else
+                       (f"{r['physics_only_substeps_per_s']:,.0f}", f"{100 * r['controller_share']:.1f} %"))
+        lines.append(f"| {name} | {r.get('impl', 'jax')} | {r['batch']} | {r['substeps_per_s']:,.0f} | {r['policy_steps_per_s']:,.0f} | "
+                     f"{phys} | {share} | {ratio} | {r['compile_s']:.1f} |")
+    notes = sorted({r["note"] for r in result["loop"] if r.get("note")})
+    if notes:
+        lines += [""] + [f"Note: {n}." for n in notes]
     if ref:
         where = (f"measured on the CPU run {result['robosuite']['source']}" if result["robosuite"].get("source")
                  else "same machine")
@@ -458,6 +464,11 @@ def main():
     p.add_argument("--robots", nargs="+", default=["panda", "ur5e"], choices=["panda", "ur5e"],
                    help="arms of the controller rows (the UR5e at the largest batch <= 4096 only)")
     p.add_argument("--scenes", nargs="+", default=["arm", "cube"], choices=["arm", "cube"])
+    p.add_argument("--impls", nargs="+", default=["jax"], choices=["jax", "warp"],
+                   help="closed-loop physics backends, side by side in one run (warp: pip install 'mjx_ctrl[warp]')")
+    p.add_argument("--warp-graph-mode", default=None,
+                   choices=["none", "jax", "warp", "warp_staged", "warp_staged_ex"],
+                   help="CUDA graph capture of the Warp calls (mjwarp.put_model; default MJX's)")
     p.add_argument("--substeps", type=int, default=25)
     p.add_argument("--robosuite-python", default=os.environ.get("ROBOSUITE_PYTHON"),
                    help="interpreter of a venv with robosuite 1.5.1 + mujoco 3.3.7 (or $ROBOSUITE_PYTHON)")
@@ -526,7 +537,8 @@ def main():
                                                  rows=result["controller"], robots=tuple(args.robots),
                                                  distributions=dists, robot_batches={"ur5e": ur_b})
     if "loop" not in args.skip:
-        result["loop"] = bench_loop(loop_batches, args.scenes, args.substeps, log, save=save, rows=result["loop"])
+        result["loop"] = bench_loop(loop_batches, args.scenes, args.substeps, log, save=save, rows=result["loop"],
+                                    impls=args.impls, graph_mode=args.warp_graph_mode)
     log("\n" + write_outputs(result, args.out, tag))
 
 

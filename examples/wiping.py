@@ -59,12 +59,7 @@ FORCE = 10.0  # N, normal force on the table
 STROKE = 0.10  # m along the table's y axis
 HOVER = 0.01  # m above contact before pressing
 SETTLE = 0.25  # s of the slide excluded from the statistics
-PAD_RADIUS = 0.01  # m, the pad's ball
-PAD_OFFSET = 0.012  # m, ball centre beyond the grip site along the gripper axis
-PAD_STIFFNESS = 1e4  # N/m, the pad's spring (10 N: 1 mm)
-PAD_MASS = 0.1  # kg
-TIPS = {"pad": PAD_OFFSET + PAD_RADIUS, "fingers": 0.0095}  # m: grip site above the table at first touch
-HAND = "gripper0_right_right_gripper"  # the gripper body (the wrist sensor's), 97 mm behind the grip site
+TIPS = {"pad": models.WIPE_PAD_TIP, "fingers": 0.0095}  # m: grip site above the table at first touch
 START = np.array([-0.12, -0.05])  # stroke start (x, y) in the table frame (m)
 
 CONTROLLER = dict(
@@ -85,27 +80,8 @@ def down_axis_angle() -> np.ndarray:
 
 
 def wiping_scene() -> mujoco.MjModel:
-    """``models.panda_cube`` without the cube and its contact pairs, plus the wiping pad (module doc) on the
-    gripper body: body ``wipe_pad`` on the slide joint ``wipe_pad_slide`` (qpos 9, m, positive = compressed
-    towards the hand, range -5 to 10 mm), ball geom ``wipe_pad_geom``, pair ``pad_table`` (the scene's pair
-    parameters: friction 1, solref 0.02 1). qpos = [7 arm, 2 fingers, pad]; keyframe ``home``."""
-    spec = models.panda_cube_spec()
-    for p in list(spec.pairs):
-        spec.delete(p)
-    spec.delete(spec.body(models.CUBE_BODY))
-    pad = spec.body(HAND).add_body(name="wipe_pad", pos=[0.0, 0.0, 0.097 + PAD_OFFSET])
-    pad.add_joint(name="wipe_pad_slide", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0.0, 0.0, -1.0],
-                  stiffness=PAD_STIFFNESS, damping=2.0 * np.sqrt(PAD_STIFFNESS * PAD_MASS),
-                  limited=mujoco.mjtLimited.mjLIMITED_TRUE, range=[-0.005, 0.01])
-    pad.add_geom(name="wipe_pad_geom", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[PAD_RADIUS, 0.0, 0.0],
-                 mass=PAD_MASS, contype=0, conaffinity=0, group=1, rgba=[0.9, 0.45, 0.1, 1.0])
-    spec.add_pair(name="pad_table", geomname1=models.TABLE_GEOM, geomname2="wipe_pad_geom", condim=3,
-                  friction=[1.0, 1.0, 0.005, 0.0001, 0.0001], solref=[0.02, 1.0],
-                  solimp=[0.9, 0.95, 0.001, 0.5, 2.0])
-    key = spec.key(models.SCENE_KEYFRAME)
-    key.qpos = np.concatenate([np.asarray(models.PANDA_CUBE_INIT_QPOS)[:9], [0.0]])
-    key.ctrl = np.asarray(models.PANDA_CUBE_INIT_CTRL)
-    return spec.compile()
+    """The scene of the module doc: :func:`mjx_ctrl.models.wiping_scene`."""
+    return models.wiping_scene()
 
 
 def build(force_source: str = "contact", cone: str = "pyramidal", friction=None, iterations=None, tool="pad"):

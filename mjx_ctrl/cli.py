@@ -1,6 +1,6 @@
 """``mjx-ctrl``: the commands a user types.
 
-``mjx-ctrl train reach|pick_cube``: Brax PPO on a controller-action task (mjx_ctrl.train): progress
+``mjx-ctrl train reach|pick_cube|press``: Brax PPO on a controller-action task (mjx_ctrl.train): progress
 lines with the periodic eval's return and success rate, then saved params, a reward-curve PNG and, where
 MuJoCo can render, a rollout GIF in ``--out``. ``mjx-ctrl evaluate DIR``: success rate and return of a
 saved run.
@@ -193,7 +193,7 @@ def _train_config(args, train):
     cfg = train.build_config(
         name, controller=args.controller, impedance=args.impedance, robot=args.robot, num_envs=args.num_envs,
         num_timesteps=args.timesteps, num_evals=args.num_evals, seed=args.seed, randomize=args.randomize,
-        env_overrides=env_overrides, devices=args.devices,
+        env_overrides=env_overrides, devices=args.devices, impl=args.impl,
     )
     if cfg["task"] != args.task:
         print(f"preset {name!r} is a {cfg['task']} preset, not {args.task}", file=sys.stderr)
@@ -274,7 +274,7 @@ def main(argv=None) -> int:
     _cache_args(demo)
 
     tr = sub.add_parser("train", help="Brax PPO on a controller-action task; saves params, curve, video")
-    tr.add_argument("task", choices=("reach", "pick_cube"))
+    tr.add_argument("task", choices=("reach", "pick_cube", "press"))
     tr.add_argument("--preset", default=None, help="preset name (default: the task's; e.g. reach_tiny)")
     tr.add_argument("--controller", default=None, help="arm controller (default OSC_POSE)")
     tr.add_argument("--impedance", default=None, choices=("fixed", "variable", "variable_kp"))
@@ -289,6 +289,8 @@ def main(argv=None) -> int:
     tr.add_argument("--devices", type=int, default=None, metavar="N",
                     help="train on the first N local devices (default: all; num_envs must be a multiple of N)")
     tr.add_argument("--randomize", action="store_true", help="domain randomization (masses, damping, kp)")
+    tr.add_argument("--impl", default=None, choices=("jax", "warp"),
+                    help="physics backend: MJX-JAX (default) or MJX-Warp (NVIDIA GPUs; pip install 'mjx_ctrl[warp]')")
     tr.add_argument("--out", required=True, help="run directory")
     tr.add_argument("--resume", default=None, metavar="DIR",
                     help="continue from a saved run's params (its env settings; --timesteps counts new steps)")

@@ -23,11 +23,13 @@ from __future__ import annotations
 
 from typing import Optional
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 from mujoco import mjx
 
-__all__ = ["dense_mass_matrix", "installed", "is_warp", "make_data", "prepare", "finish", "put_model"]
+__all__ = ["GRAPH_MODES", "all_worlds_field", "dense_mass_matrix", "installed", "is_warp", "make_data", "prepare", "finish",
+           "put_model", "tree_where"]
 
 
 def installed() -> bool:
@@ -48,16 +50,31 @@ def is_warp(m) -> bool:
     return getattr(impl, "value", impl) == "warp"
 
 
-def put_model(mj, device=None, solver_warnings: bool = False) -> mjx.Model:
+GRAPH_MODES = ("none", "jax", "warp", "warp_staged", "warp_staged_ex")
+
+
+def put_model(mj, device=None, solver_warnings: bool = False, graph_mode: Optional[str] = None) -> mjx.Model:
     """``mjx.put_model(mj, impl="warp")``, with a clear error where ``warp-lang`` is missing.
 
     MuJoCo Warp prints "solver/linesearch iterations limit reached" whenever a world's constraint solve
     uses all of ``opt.iterations`` / ``opt.ls_iterations``; MJX-JAX and MuJoCo C stop there silently, and
     the shipped models' 5 / 4 iterations are chosen to (robosuite's settings). Those two warnings are off
     unless ``solver_warnings``; capacity overflows (contacts, constraint rows) are always reported.
+
+    ``graph_mode`` (CUDA only; one of ``GRAPH_MODES``, None: MJX's default, ``"warp"`` on a GPU): who
+    captures the CUDA graph of each Warp call. ``"warp"`` replays a graph only for the buffer addresses it
+    was captured with; ``"warp_staged"`` / ``"warp_staged_ex"`` copy through fixed staging buffers;
+    ``"jax"`` leaves the capture to XLA. See README, "Physics backends", for what was measured.
     """
     _require()
-    m = mjx.put_model(mj, device=device, impl="warp")
+    kw = {}
+    if graph_mode is not None:
+        if graph_mode not in GRAPH_MODES:
+            raise ValueError(f"graph_mode: must be one of {GRAPH_MODES}, got {graph_mode!r}")
+        import warp
+
+        kw["graph_mode"] = getattr(warp.JaxCallableGraphMode, graph_mode.upper())
+    m = mjx.put_model(mj, device=device, impl="warp", **kw)
     if not solver_warnings:
         from mujoco.mjx.third_party.mujoco_warp._src.types import OverflowType
 
@@ -93,6 +110,30 @@ def _collision_pairs(mj) -> int:
     ok = ((ct[:, None] & ca[None, :]) | (ca[:, None] & ct[None, :])) != 0
     ok &= body[:, None] != body[None, :]
     return int(np.triu(ok, 1).sum()) + int(mj.npair)
+
+
+def all_worlds_field(path) -> bool:
+    """Whether the pytree leaf at ``path`` (a ``jax.tree_util`` key path) is one of MJX-Warp data's buffers
+    shared by all worlds (contacts, ``nacon``, ...: MJX's ``DATA_NON_VMAP``), which carry no batch axis."""
+    from mujoco.mjx.warp import types as warp_types
+
+    names = {str(getattr(k, "name", getattr(k, "key", ""))) for k in path}
+    return bool(names & warp_types.DATA_NON_VMAP)
+
+
+def tree_where(done, new, old):
+    """``jnp.where(done, new, old)`` per leaf of two batched pytrees (leading axis B, ``done`` (B,)) that may
+    hold MJX-Warp data: its all-worlds buffers (:func:`all_worlds_field`) are taken from ``old``, as MJX's
+    ``Data.where`` does inside ``vmap`` (Warp recomputes them on the next ``forward``); so are leaves without
+    the batch axis (scalars, leading size other than B)."""
+    done = jnp.asarray(done)
+
+    def leaf(path, x, y):
+        if all_worlds_field(path) or jnp.ndim(x) == 0 or jnp.shape(x)[0] != done.shape[0]:
+            return y
+        return jnp.where(done.reshape(done.shape + (1,) * (jnp.ndim(x) - done.ndim)) > 0, x, y)
+
+    return jax.tree_util.tree_map_with_path(leaf, new, old)
 
 
 def dense_mass_matrix(m: mjx.Model, M: jnp.ndarray) -> jnp.ndarray:

@@ -464,3 +464,39 @@ def test_action_layout_and_defaults():
 def test_bad_options_name_the_field(kw, field):
     with pytest.raises(ValueError, match=field):
         _ctrl(**kw)
+
+
+def test_press_task_is_solvable_by_force_control():
+    """The Brax press task (envs.Press): a scripted policy that moves toward the target and commands the
+    target force through the hybrid controller's wrench action holds the table-normal force within 0.1 N
+    of each arm's target (5-15 N) after 2 s, and most arms end within the 1 cm / 1 N success region; the
+    wiping pad is the only contact. Bad settings raise naming the field."""
+    from mjx_ctrl import envs
+
+    env = envs.Press()
+    assert env.action_size == 12 and env.observation_size == 22
+    B = 8
+    st = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), B))
+    assert np.all(np.asarray(st.obs)[:, 16] > 0.02)  # pad 2.5 cm above the table (table frame z, m)
+
+    def scripted(s):
+        ps = s.pipeline_state
+        pad, _, _, _ = env._quantities(ps)
+        dxy = jnp.clip(ps.task["target"] - pad[:2], -0.05, 0.05)
+        return envs.controller_to_policy_action(env.stack, jnp.zeros(12).at[0:2].set(dxy).at[8].set(-ps.task["force"]))
+
+    def run(st):
+        def body(s, _):
+            s = env.step(s, scripted(s))
+            return s, (s.metrics["force_error"], s.metrics["success"], s.reward)
+
+        return jax.lax.scan(body, st, None, length=envs.press.EPISODE_LENGTH)[1]
+
+    ferr, succ, reward = (np.asarray(x) for x in jax.jit(jax.vmap(run))(st))
+    assert np.all(np.isfinite(reward))
+    assert ferr[:, 40:].max() < 0.1, ferr[:, 40:].max()
+    assert succ[:, -1].mean() >= 0.5 and succ[:, :10].max() == 0.0
+    with pytest.raises(ValueError, match="impl"):
+        envs.Press(impl="warp")
+    with pytest.raises(ValueError, match="force_low"):
+        envs.Press(force_low=20.0, force_high=10.0)

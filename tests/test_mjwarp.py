@@ -133,3 +133,109 @@ def test_without_warp_the_error_names_the_extra(monkeypatch):
         mjwarp.put_model(models.panda())
     with pytest.raises(ModuleNotFoundError, match=r"mjx_ctrl\[warp\]"):
         mjwarp.make_data(models.panda(), 4)
+
+
+def _grasp_states(n=12, seed=0):
+    """qpos of the grasp-sensor scene with the cube at the grip site and random finger openings: some
+    states with both fingers in the cube, some with one, some with none."""
+    from mjx_ctrl.envs import pick_cube
+
+    mj = pick_cube.grasp_sensor_scene()
+    d = mujoco.MjData(mj)
+    key = mj.key(models.SCENE_KEYFRAME).id
+    site = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_SITE, models.PANDA_SITE)
+    c = mj.jnt_qposadr[mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_JOINT, models.CUBE_JOINT)]
+    fingers = [mj.jnt_qposadr[mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_JOINT, j)] for j in models.PANDA_GRIPPER_JOINTS]
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        mujoco.mj_resetDataKeyframe(mj, d, key)
+        mujoco.mj_kinematics(mj, d)
+        d.qpos[c : c + 3] = d.site_xpos[site] + rng.normal(0, 0.01, 3)
+        g = rng.uniform(0.0, 0.03)
+        d.qpos[fingers[0]], d.qpos[fingers[1]] = g, -g
+        out.append(d.qpos.copy())
+    return mj, np.asarray(out)
+
+
+def test_grasp_sensors_count_the_contacts_mujoco_finds():
+    """The Warp PickCube's contact sensors (MuJoCo C): each counts its finger geom's contacts with the cube
+    that have dist < 0, the rule ``PickCube.grasping`` applies to the contact list."""
+    from mjx_ctrl.envs import pick_cube
+
+    mj, qs = _grasp_states()
+    d = mujoco.MjData(mj)
+    cube = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_GEOM, models.CUBE_GEOM)
+    seen = set()
+    for q in qs:
+        d.qpos[:] = q
+        mujoco.mj_forward(mj, d)
+        for name, geom in pick_cube._GRASP_GEOMS:
+            g = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_GEOM, geom)
+            want = sum(1 for k in d.contact[: d.ncon] if {k.geom1, k.geom2} == {g, cube} and k.dist < 0)
+            got = d.sensordata[mj.sensor_adr[mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_SENSOR, name)]]
+            assert got == want, (name, got, want)
+            seen.add(want > 0)
+    assert seen == {True, False}
+
+
+@needs_warp
+def test_pick_cube_grasp_on_warp_equals_jax():
+    """``PickCube.grasping`` from the sensors on Warp data equals it from the contact list on MJX-JAX data
+    at the same states (both fingers in the cube, one, none)."""
+    from mjx_ctrl.envs import PickCube
+
+    _, qs = _grasp_states()
+    got = {}
+    for impl in ("jax", "warp"):
+        env = PickCube(impl=impl, **({"worlds": len(qs)} if impl == "warp" else {}))
+        d0 = env._data0 if impl == "warp" else mjx.make_data(env.sys)
+        fn = jax.jit(jax.vmap(lambda q: env.grasping(sim.prepare(env.sys, d0.replace(qpos=q)))))
+        got[impl] = np.asarray(fn(jnp.asarray(qs, jnp.float32)))
+    np.testing.assert_array_equal(got["warp"], got["jax"])
+    assert got["jax"].any() and not got["jax"].all()
+
+
+@needs_warp
+def test_reach_through_brax_training_wrappers_on_warp_follows_jax():
+    """Reach on both backends through ``wrap_for_training`` (vmap, episode limit, fresh auto-reset): the
+    same observations, rewards and dones over 5 steps of 3-step episodes (a reset of every env at step 3,
+    where Warp's all-worlds contact buffers are kept, not merged)."""
+    from mjx_ctrl import envs
+
+    rng = jax.random.split(jax.random.PRNGKey(0), 4)
+    acts = jnp.asarray(np.random.default_rng(0).uniform(-1, 1, (5, 4, 6)), jnp.float32)
+    out = {}
+    for impl in ("jax", "warp"):
+        env = envs.Reach(impl=impl, substeps=2, **({"worlds": 4} if impl == "warp" else {}))
+        w = envs.wrap_for_training(env, episode_length=3)
+
+        def run(rng, acts):
+            def body(s, a):
+                s = w.step(s, a)
+                return s, (s.obs, s.reward, s.done)
+
+            return jax.lax.scan(body, w.reset(rng), acts)[1]
+
+        out[impl] = [np.asarray(x) for x in jax.jit(run)(rng, acts)]
+    (oj, rj, dj), (ow, rw, dw) = out["jax"], out["warp"]
+    np.testing.assert_array_equal(dw, dj)
+    assert dj[2].all() and not dj[:2].any()  # every env reset after its third step
+    np.testing.assert_allclose(ow, oj, atol=1e-4)
+    np.testing.assert_allclose(rw, rj, atol=1e-4)
+
+
+def test_train_config_sizes_warp_for_the_batch():
+    """``build_config(impl="warp")``: the env's ``worlds`` is the largest per-device batch; randomization
+    is refused by name; impl="jax" drops Warp capacities."""
+    from mjx_ctrl import train
+
+    cfg = train.build_config("reach_tiny", impl="warp", num_envs=32)
+    assert cfg["env"]["impl"] == "warp"
+    assert cfg["env"]["worlds"] == max(cfg["ppo"]["num_envs"], cfg["ppo"]["num_eval_envs"])
+    with pytest.raises(ValueError, match="randomize"):
+        train.build_config("reach_tiny", impl="warp", randomize=True)
+    with pytest.raises(ValueError, match="impl"):
+        train.build_config("reach_tiny", impl="torch")
+    back = train.build_config("reach_tiny", impl="jax", env_overrides={"worlds": 64})
+    assert "worlds" not in back["env"] and back["env"]["impl"] == "jax"

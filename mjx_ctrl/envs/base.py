@@ -20,6 +20,13 @@ Model. ``env.sys`` is the ``mjx.Model`` (a :class:`CtrlModel`: an ``mjx.Model`` 
 controller-gain scale ``ctrl_kp_scale``). It is read at trace time, never passed as a jit argument, so
 Brax's ``DomainRandomizationVmapWrapper`` can swap in a batched model (see ``randomization.py``).
 
+Physics backend. ``impl="jax"`` (default) runs MJX-JAX; ``impl="warp"`` runs MJX-Warp (NVIDIA GPUs; also
+a CPU device, slowly): ``sys`` is ``mjwarp.put_model``'s model and every episode's data comes from
+``mjwarp.make_data`` sized for ``worlds`` batched envs (``worlds`` x ``contacts_per_world`` contacts in one
+buffer shared by all worlds, ``constraints_per_world`` constraint rows per world). ``worlds`` must be at
+least the number of envs one call steps (Brax's ``num_envs`` per device, the eval batch); contacts past the
+capacity are dropped with a warning. Gradients do not pass Warp: differentiate on ``impl="jax"``.
+
 Metrics. If the task's metrics contain ``"success"`` (0/1 per step), the env adds ``"solved"``: 1 on the
 first successful step of an episode, else 0. Summed over an episode (Brax's eval and episode wrappers
 sum metrics) it is 1 for a solved episode, so ``eval/episode_solved`` is the success rate.
@@ -42,7 +49,9 @@ from flax import struct
 from mujoco import mjx
 
 from mjx_ctrl import arm as arm_lib
-from mjx_ctrl import factory, sim
+from mjx_ctrl import factory, mjwarp, sim
+
+IMPLS = ("jax", "warp")
 
 
 SOLVED = "solved"  # task key: 1 once the episode has had a successful step (set by ControlledEnv)
@@ -184,7 +193,12 @@ class ControlledEnv(brax_base.Env):
         ``{"impedance_mode": "variable_kp"}``).
       gripper: an ``Arm`` of the finger joints (-> ``GRIP``) or a built gripper controller, or None.
       substeps: physics substeps per env step (default 25: robosuite's 20 Hz at 2 ms).
-      sensors: also compute position/velocity sensors every substep.
+      sensors: also compute position/velocity sensors every substep (always computed on Warp).
+      impl: physics backend, ``"jax"`` (MJX-JAX) or ``"warp"`` (MJX-Warp; see the module docstring).
+      worlds: Warp only: the most envs one call steps together (contact buffer capacity; default 4096).
+      contacts_per_world, constraints_per_world: Warp only: capacities per world (default:
+        :func:`mjx_ctrl.mjwarp.make_data`'s, from the scene's collision pairs and joint limits).
+      graph_mode: Warp only: CUDA graph capture of the Warp calls (:func:`mjx_ctrl.mjwarp.put_model`).
     """
 
     def __init__(
@@ -198,7 +212,14 @@ class ControlledEnv(brax_base.Env):
         gripper: Union[None, arm_lib.Arm, Any] = None,
         substeps: int = 25,
         sensors: bool = False,
+        impl: str = "jax",
+        worlds: Optional[int] = None,
+        contacts_per_world: Optional[int] = None,
+        constraints_per_world: Optional[int] = None,
+        graph_mode: Optional[str] = None,
     ):
+        if impl not in IMPLS:
+            raise ValueError(f"impl: must be one of {IMPLS}, got {impl!r}")
         if stack is None:
             if arm is None:
                 raise ValueError("arm: needed when no controller stack is given")
@@ -212,7 +233,22 @@ class ControlledEnv(brax_base.Env):
         self.substeps = int(substeps)
         self.sensors = bool(sensors)
         n_gains = sum(s[1] for s in gain_slots(stack) if s is not None)
-        self.sys = ctrl_model(mjx.put_model(mj_model), n_gains)
+        self.impl = impl
+        self._data0 = None
+        if impl == "warp":
+            worlds = 4096 if worlds is None else int(worlds)
+            if worlds < 1:
+                raise ValueError(f"worlds: must be >= 1, got {worlds}")
+            self.worlds = worlds
+            self.sys = ctrl_model(mjwarp.put_model(mj_model, graph_mode=graph_mode), n_gains)
+            self._data0 = mjwarp.make_data(mj_model, worlds, contacts_per_world, constraints_per_world)
+        else:
+            for name, v in (("worlds", worlds), ("contacts_per_world", contacts_per_world),
+                            ("constraints_per_world", constraints_per_world), ("graph_mode", graph_mode)):
+                if v is not None:
+                    raise ValueError(f"{name}: an option of impl='warp' only (impl is {impl!r})")
+            self.worlds = None
+            self.sys = ctrl_model(mjx.put_model(mj_model), n_gains)
 
     # -- Brax Env interface -------------------------------------------------------------------
     @property
@@ -231,7 +267,7 @@ class ControlledEnv(brax_base.Env):
 
     @property
     def backend(self) -> str:
-        """``"mjx"``."""
+        """``"mjx"`` (either implementation; ``impl`` says which)."""
         return "mjx"
 
     @property
@@ -250,7 +286,7 @@ class ControlledEnv(brax_base.Env):
         metrics 0."""
         m = self.sys
         qpos, qvel, task = self.sample_init(rng)
-        d = mjx.make_data(m)
+        d = mjx.make_data(m) if self._data0 is None else self._data0
         d = d.replace(qpos=jnp.asarray(qpos, d.qpos.dtype), qvel=jnp.asarray(qvel, d.qvel.dtype))
         d = self.init_data(d, task)
         d, states = sim.init(m, d, self.stack, self.sensors)

@@ -73,6 +73,26 @@ def lift_reward(reach_dist, grasp, cube_height, kind: str = "robosuite", reward_
     return reward if reward_scale is None else reward * (reward_scale / 2.25)
 
 
+# contact sensors of the Warp scene: (sensor name, finger geom); each counts that geom's contacts with the cube
+_GRASP_GEOMS = (("grasp_finger1", "gripper0_right_finger1_collision"),
+                ("grasp_finger1_pad", "gripper0_right_finger1_pad_collision"),
+                ("grasp_finger2", "gripper0_right_finger2_collision"),
+                ("grasp_finger2_pad", "gripper0_right_finger2_pad_collision"))
+GRASP_SENSORS = tuple(n for n, _ in _GRASP_GEOMS)
+
+
+def grasp_sensor_scene() -> mujoco.MjModel:
+    """:func:`mjx_ctrl.models.panda_cube` plus one MuJoCo contact sensor per finger geom (``GRASP_SENSORS``):
+    matches that geom with the cube, ``data="found"`` (the number of their contacts with dist < margin - gap,
+    here dist < 0), one slot. Sensors do not change the dynamics."""
+    spec = models.panda_cube_spec()
+    for name, geom in _GRASP_GEOMS:
+        s = spec.add_sensor(name=name, type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=mujoco.mjtObj.mjOBJ_GEOM,
+                            objname=geom, reftype=mujoco.mjtObj.mjOBJ_GEOM, refname=models.CUBE_GEOM)
+        s.intprm[0], s.intprm[1], s.intprm[2] = 1, 0, 1  # data = found, reduce = none, num = 1
+    return spec.compile()
+
+
 def _geom_id(mj: mujoco.MjModel, name: str) -> int:
     i = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_GEOM, name)
     if i < 0:
@@ -92,6 +112,11 @@ class PickCube(base.ControlledEnv):
       reward_scale: robosuite's ``reward_scale`` (rewards scaled by ``reward_scale / 2.25``); None: raw.
       reward: ``"robosuite"`` (Lift's staged reward) or ``"dense"`` (plus a lifting stage; module docstring).
       substeps: physics substeps (2 ms) per env step (default 25: 20 Hz).
+      impl, worlds, contacts_per_world, constraints_per_world, graph_mode: the physics backend and its options
+        (:class:`~mjx_ctrl.envs.base.ControlledEnv`). On ``impl="warp"`` the scene gains four MuJoCo contact
+        sensors (each finger geom with the cube, ``data="found"``) and :meth:`grasping` reads them: Warp's
+        contact buffer holds every world's contacts, the sensors are per world. Same rule (dist < 0, the
+        scene's margins are 0), tested against the contact list.
     """
 
     def __init__(
@@ -104,16 +129,23 @@ class PickCube(base.ControlledEnv):
         reward_scale: Optional[float] = 1.0,
         reward: str = "robosuite",
         substeps: int = 25,
+        impl: str = "jax",
+        worlds: Optional[int] = None,
+        contacts_per_world: Optional[int] = None,
+        constraints_per_world: Optional[int] = None,
+        graph_mode: Optional[str] = None,
     ):
         _check_reward(reward)  # here, not first at trace time
-        mj = models.panda_cube()
+        mj = models.panda_cube() if impl != "warp" else grasp_sensor_scene()
         kw = dict(controller_kwargs or {})
         if impedance is not None:
             kw["impedance_mode"] = impedance
         arm = arm_lib.Arm.from_model(mj, site=models.PANDA_SITE, joints=models.PANDA_ARM_JOINTS,
                                      base_site=models.PANDA_BASE_SITE)
         grip = arm_lib.Arm.from_model(mj, site=None, joints=models.PANDA_GRIPPER_JOINTS)
-        super().__init__(mj, arm=arm, controller=controller, controller_kwargs=kw, gripper=grip, substeps=substeps)
+        super().__init__(mj, arm=arm, controller=controller, controller_kwargs=kw, gripper=grip, substeps=substeps,
+                         impl=impl, worlds=worlds, contacts_per_world=contacts_per_world,
+                         constraints_per_world=constraints_per_world, graph_mode=graph_mode)
         self.arm, self.grip = arm, grip
         self.cube_xy_range = float(cube_xy_range)
         self.init_noise = float(init_noise)
@@ -132,6 +164,10 @@ class PickCube(base.ControlledEnv):
         left = [_geom_id(mj, "gripper0_right_finger1_collision"), _geom_id(mj, "gripper0_right_finger1_pad_collision")]
         right = [_geom_id(mj, "gripper0_right_finger2_collision"), _geom_id(mj, "gripper0_right_finger2_pad_collision")]
         self._cube_geom, self._left, self._right = cube, tuple(left), tuple(right)
+        self._touch_adr = None
+        if impl == "warp":
+            ids = [mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_SENSOR, n) for n in GRASP_SENSORS]
+            self._touch_adr = np.asarray([mj.sensor_adr[i] for i in ids])  # left, left pad, right, right pad
 
     # -- episode --------------------------------------------------------------------------------
     def sample_init(self, rng):
@@ -160,6 +196,9 @@ class PickCube(base.ControlledEnv):
 
     def grasping(self, d) -> jnp.ndarray:
         """robosuite's ``_check_grasp``: each finger group touches the cube (a contact with dist < 0)."""
+        if self._touch_adr is not None:  # Warp: the per-world contact sensors (numbers of such contacts)
+            n = d.sensordata[self._touch_adr]
+            return ((n[0] + n[1]) > 0) & ((n[2] + n[3]) > 0)
         con = self._contacts(d)
         g1, g2 = con.geom1, con.geom2
         active = con.dist < 0.0

@@ -54,6 +54,8 @@ class Reach(base.ControlledEnv):
       init_noise: uniform joint noise at reset (rad).
       success_threshold: m; ori_threshold: rad.
       substeps: physics substeps (2 ms) per env step (default 25: 20 Hz).
+      impl, worlds, contacts_per_world, constraints_per_world, graph_mode: the physics backend and its options
+        (:class:`~mjx_ctrl.envs.base.ControlledEnv`).
     """
 
     def __init__(
@@ -72,6 +74,11 @@ class Reach(base.ControlledEnv):
         success_bonus: float = 1.0,
         ori_weight: float = 0.1,
         substeps: int = 25,
+        impl: str = "jax",
+        worlds: Optional[int] = None,
+        contacts_per_world: Optional[int] = None,
+        constraints_per_world: Optional[int] = None,
+        graph_mode: Optional[str] = None,
     ):
         self.robot = robots.get(robot)
         mj = self.robot.load()
@@ -79,7 +86,9 @@ class Reach(base.ControlledEnv):
         if impedance is not None:
             kw["impedance_mode"] = impedance
         arm = self.robot.arm(mj)
-        super().__init__(mj, arm=arm, controller=controller, controller_kwargs=kw, substeps=substeps)
+        super().__init__(mj, arm=arm, controller=controller, controller_kwargs=kw, substeps=substeps, impl=impl,
+                         worlds=worlds, contacts_per_world=contacts_per_world,
+                         constraints_per_world=constraints_per_world, graph_mode=graph_mode)
         self.arm = arm
         self.orientation = bool(orientation)
         lo, hi = _TARGET_BOX[robot]

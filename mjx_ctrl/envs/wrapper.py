@@ -37,7 +37,7 @@ from brax.envs import base as brax_base
 from brax.envs.wrappers import training as brax_training
 from mujoco import mjx
 
-from mjx_ctrl import sim
+from mjx_ctrl import mjwarp, sim
 from mjx_ctrl.envs.base import PipelineState, policy_to_controller_action
 
 
@@ -161,13 +161,9 @@ class FreshAutoResetWrapper(brax_base.Wrapper):
 
         ps_r, obs_r = jax.lax.cond(jnp.any(done > 0), fresh, keep, None)
 
-        def where_done(x, y):
-            if x.ndim == 0 or x.shape[0] != done.shape[0]:
-                return y
-            return jnp.where(done.reshape((-1,) + (1,) * (x.ndim - 1)) > 0, x, y)
-
-        pipeline_state = jax.tree.map(where_done, ps_r, state.pipeline_state)
-        obs = jax.tree.map(where_done, obs_r, state.obs)
+        # per env where done; MJX-Warp's all-worlds buffers (contacts) stay the stepped state's
+        pipeline_state = mjwarp.tree_where(done, ps_r, state.pipeline_state)
+        obs = mjwarp.tree_where(done, obs_r, state.obs)
         state.info["reset_rng"] = next_rng
         return state.replace(pipeline_state=pipeline_state, obs=obs)
 

@@ -23,7 +23,8 @@ Models
     Lift placement, table, floor, a free cube, explicit contact pairs only
     (``panda_cube``; see the XML header and docs/scenes.md).
 
-Scenes built from these files: ``panda_cube`` (grasp-and-lift),
+Scenes built from these files: ``panda_cube`` (grasp-and-lift), ``wiping_scene`` (the
+Panda with a compliant wiping pad over the table, no cube),
 ``two_pandas`` (two prefixed Pandas facing each other across the table,
 MjSpec attach, optional cube) and ``ur5e_scene`` (the UR5e beside the table).
 
@@ -49,6 +50,10 @@ from .scene_lift import (  # noqa: F401
     TABLE_BODY, TABLE_GEOM, FLOOR_GEOM, CUBE_BODY, CUBE_JOINT, CUBE_GEOM, CUBE_SITE, CUBE_HALF_SIZE,
     CUBE_INIT_POS, PANDA_CUBE_BASE_POS, PANDA_CUBE_INIT_QPOS, PANDA_CUBE_INIT_CTRL, PANDA_CUBE_PAIRS,
 )
+from .scene_wiping import (  # noqa: F401
+    wiping_scene, WIPE_PAD_RADIUS, WIPE_PAD_OFFSET, WIPE_PAD_STIFFNESS, WIPE_PAD_MASS, WIPE_PAD_TIP, WIPE_PAD_GEOM,
+    WIPE_PAD_JOINT, WIPE_HAND_BODY,
+)
 from .scene_two_pandas import (  # noqa: F401
     two_pandas, two_pandas_spec, TWO_PANDAS_PREFIXES, TWO_PANDAS_BASE_POSES,
 )
@@ -57,6 +62,8 @@ from .scene_ur5e import (  # noqa: F401
 )
 
 __all__ = [
+    "wiping_scene", "WIPE_PAD_RADIUS", "WIPE_PAD_OFFSET", "WIPE_PAD_STIFFNESS", "WIPE_PAD_MASS", "WIPE_PAD_TIP",
+    "WIPE_PAD_GEOM", "WIPE_PAD_JOINT", "WIPE_HAND_BODY",
     "ROBOSUITE_OPTIONS",
     "robosuite_options",
     "panda_arms",

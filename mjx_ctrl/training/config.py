@@ -57,6 +57,19 @@ PRESETS: Dict[str, Dict[str, Any]] = {
             "max_grad_norm": 1.0, "num_eval_envs": 256,
         },
     },
+    # Press (hybrid force/motion, contact): push the table with 5-15 N at a point within 5 cm, 3 s episodes.
+    "press": {
+        "task": "press",
+        "env": {"substeps": 25},
+        "episode_length": 60,
+        "network": {"policy_hidden": [256, 256], "value_hidden": [256, 256, 256]},
+        "ppo": {
+            "num_timesteps": 10_000_000, "num_envs": 2048, "batch_size": 512, "num_minibatches": 32,
+            "unroll_length": 10, "num_updates_per_batch": 8, "learning_rate": 3e-4, "entropy_cost": 1e-2,
+            "discounting": 0.97, "reward_scaling": 1.0, "normalize_observations": True, "num_evals": 20,
+            "max_grad_norm": 1.0, "num_eval_envs": 256,
+        },
+    },
 }
 
 
@@ -68,7 +81,7 @@ def preset(name: str) -> Dict[str, Any]:
 
 
 def make_env(task: str, **env_kwargs) -> envs.ControlledEnv:
-    """The task env (``"reach"`` or ``"pick_cube"``) with its keyword arguments."""
+    """The task env (``"reach"``, ``"pick_cube"`` or ``"press"``) with its keyword arguments."""
     if task not in envs.TASKS:
         raise ValueError(f"task: unknown {task!r}; expected one of {sorted(envs.TASKS)}")
     return envs.TASKS[task](**env_kwargs)
@@ -132,8 +145,13 @@ def build_config(
     env_overrides: Optional[Dict[str, Any]] = None,
     ppo_overrides: Optional[Dict[str, Any]] = None,
     devices: Optional[int] = None,
+    impl: Optional[str] = None,
 ) -> Dict[str, Any]:
     """A complete, JSON-serialisable run configuration from a preset and overrides.
+
+    ``impl``: the physics backend, ``"jax"`` (the presets') or ``"warp"`` (MJX-Warp; the env's ``worlds``
+    capacity is set to the most envs one device steps at once: its share of ``num_envs`` or of
+    ``num_eval_envs``). Domain randomization runs on ``"jax"`` only (ValueError naming ``randomize``).
 
     ``devices``: how many local devices PPO runs on (None: all of them, resolved when training). The preset's
     ``num_envs`` (if the device count does not divide it: up to a multiple of devices x ``num_minibatches``)
@@ -152,6 +170,8 @@ def build_config(
             raise ValueError("robot: only the reach task has a robot choice")
         env_kw["robot"] = robot
     env_kw.update(env_overrides or {})
+    if impl is not None:
+        env_kw["impl"] = impl
     ppo = cfg["ppo"]
     if num_envs is not None:
         ppo["num_envs"] = int(num_envs)
@@ -172,4 +192,23 @@ def build_config(
     cfg["randomize"] = bool(randomize)
     cfg["devices"] = None if devices is None else n
     check_devices(cfg, n)
+    _fit_backend(cfg, n)
     return cfg
+
+
+WARP_OPTIONS = ("worlds", "contacts_per_world", "constraints_per_world", "graph_mode")  # impl="warp" only
+
+
+def _fit_backend(cfg: Dict[str, Any], n_devices: int) -> None:
+    """``env["worlds"]`` for impl="warp" (the largest per-device batch); no Warp capacities otherwise."""
+    env_kw = cfg["env"]
+    if env_kw.get("impl", "jax") not in envs.base.IMPLS:
+        raise ValueError(f"impl: must be one of {envs.base.IMPLS}, got {env_kw['impl']!r}")
+    if env_kw.get("impl", "jax") != "warp":
+        for k in WARP_OPTIONS:
+            env_kw.pop(k, None)
+        return
+    if cfg["randomize"]:
+        raise ValueError("randomize: domain randomization is not supported on impl='warp'; use impl='jax'")
+    ppo = cfg["ppo"]
+    env_kw["worlds"] = -(-max(int(ppo["num_envs"]), int(ppo.get("num_eval_envs", 0))) // n_devices)

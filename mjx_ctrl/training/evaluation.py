@@ -52,6 +52,8 @@ def evaluate(
         env, cfg, params, make_policy = run.env, run.config, run.params, run.make_policy
     else:
         env, cfg, params, make_policy = runs.load_run(run)
+    if getattr(env, "worlds", None) is not None and num_episodes > env.worlds:  # MJX-Warp: room for the batch
+        env = config.make_env(cfg["task"], **{**cfg["env"], "worlds": int(num_episodes)})
     T = int(episode_length or cfg["episode_length"])
     fn = make_evaluator(env, make_policy, num_episodes, T, deterministic, devices=config.local_devices(devices))
     return fn(strong(params), jax.random.PRNGKey(seed))

@@ -55,7 +55,7 @@ def train(
     resume: Optional[str] = None,
     **config_kwargs,
 ) -> runs.TrainResult:
-    """Trains PPO on a task preset (``"reach"``, ``"reach_tiny"``, ``"pick_cube"``).
+    """Trains PPO on a task preset (``"reach"``, ``"reach_tiny"``, ``"pick_cube"``, ``"press"``).
 
     ``config_kwargs`` go to :func:`~mjx_ctrl.training.config.build_config` (``controller``, ``impedance``,
     ``robot``, ``num_envs``, ``num_timesteps``, ``num_evals``, ``seed``, ``randomize``, ``env_overrides``,

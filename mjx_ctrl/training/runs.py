@@ -41,14 +41,17 @@ _RESUME_FIELDS = ("task", "env", "network", "episode_length")
 
 def check_resume(run_dir: str, cfg: Dict[str, Any]) -> Dict[str, Any]:
     """The config of the run at ``run_dir`` after checking it can be resumed under ``cfg``: the files are
-    there and task, env, network, episode length and observation normalisation agree (else ValueError
-    naming the field)."""
+    there and task, env (its physics backend aside), network, episode length and observation normalisation
+    agree (else ValueError naming the field)."""
     prev = read_config(run_dir)
     for name in ("params.pkl", "metrics.json"):
         if not os.path.isfile(os.path.join(run_dir, name)):
             raise ValueError(f"resume: {run_dir!r} has no {name} (not a run directory of mjx_ctrl.train)")
+    backend = ("impl",) + config.WARP_OPTIONS  # a policy may continue on the other physics backend
+    strip = lambda c, f: ({k: v for k, v in c.get(f, {}).items() if k not in backend}  # noqa: E731
+                          if f == "env" else c.get(f))
     for field in _RESUME_FIELDS:
-        if prev.get(field) != cfg.get(field):
+        if strip(prev, field) != strip(cfg, field):
             raise ValueError(f"resume: config field {field!r} differs: {prev.get(field)!r} in {run_dir!r}, "
                              f"{cfg.get(field)!r} here")
     norm = lambda c: bool(c.get("ppo", {}).get("normalize_observations"))  # noqa: E731
