@@ -270,8 +270,8 @@ UNIT_SECONDS = {
     "test_scenes.py": 125, "test_notebook_runs[01_quickstart.ipynb]": 90,
     "test_notebook_runs[03_variable_impedance_rl.ipynb]": 80, "test_differentiable.py": 55,
     "test_notebook_runs[06_force_control.ipynb]": 55, "test_notebook_runs[02_robosuite_migration.ipynb]": 55,
-    "test_render_rollout_draws_the_cube": 50, "test_force_control.py": 45, "test_models.py": 40,
-    "test_xla_flags.py": 30, "test_mjwarp.py": 230,
+    "test_render_rollout_draws_the_cube": 50, "test_force_control.py": 100, "test_models.py": 40,
+    "test_xla_flags.py": 30, "test_mjwarp.py": 300,
 }
 
 
