@@ -33,7 +33,7 @@ def test_merge_joins_sections(tmp_path):
     assert out["controller"] == [CTRL] and out["loop"] == [LOOP]
     assert out["date"] == "2026-12-16" and out["merged_from"] == ["a.json", "b.json"]
     md = (tmp_path / "out" / "gpu.md").read_text()
-    assert "| OSC_POSE | ur5e | uniform | float32 | 4096 | 10,240,000 |" in md and "| Panda | 4096 | 2,000,000 | 80,000 |" in md
+    assert "| OSC_POSE | ur5e | uniform | float32 | 4096 | 10,240,000 |" in md and "| Panda | jax | 4096 | 2,000,000 | 80,000 |" in md
 
 
 def test_merge_refuses_other_devices(tmp_path):
