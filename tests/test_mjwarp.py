@@ -239,3 +239,4 @@ def test_train_config_sizes_warp_for_the_batch():
         train.build_config("reach_tiny", impl="torch")
     back = train.build_config("reach_tiny", impl="jax", env_overrides={"worlds": 64})
     assert "worlds" not in back["env"] and back["env"]["impl"] == "jax"
+    assert train.build_config("reach_tiny", impl="warp", env_overrides={"worlds": 1000})["env"]["worlds"] == 1000

@@ -200,7 +200,7 @@ WARP_OPTIONS = ("worlds", "contacts_per_world", "constraints_per_world", "graph_
 
 
 def _fit_backend(cfg: Dict[str, Any], n_devices: int) -> None:
-    """``env["worlds"]`` for impl="warp" (the largest per-device batch); no Warp capacities otherwise."""
+    """``env["worlds"]`` for impl="warp" (at least the largest per-device batch); no Warp options otherwise."""
     env_kw = cfg["env"]
     if env_kw.get("impl", "jax") not in envs.base.IMPLS:
         raise ValueError(f"impl: must be one of {envs.base.IMPLS}, got {env_kw['impl']!r}")
@@ -211,4 +211,5 @@ def _fit_backend(cfg: Dict[str, Any], n_devices: int) -> None:
     if cfg["randomize"]:
         raise ValueError("randomize: domain randomization is not supported on impl='warp'; use impl='jax'")
     ppo = cfg["ppo"]
-    env_kw["worlds"] = -(-max(int(ppo["num_envs"]), int(ppo.get("num_eval_envs", 0))) // n_devices)
+    need = -(-max(int(ppo["num_envs"]), int(ppo.get("num_eval_envs", 0))) // n_devices)
+    env_kw["worlds"] = max(need, int(env_kw.get("worlds") or 0))  # a larger capacity asked for is kept
