@@ -6,6 +6,10 @@
 #   benchmarks/gpu.sh OUT accuracy    # float32 vs float64 torques at every state distribution
 #   benchmarks/gpu.sh OUT loop        # the closed loop (OSC_POSE + GRIP), arm and cube scenes
 #   benchmarks/gpu.sh OUT compile     # cold compile of one policy step, with and without the gather flag
+#   benchmarks/gpu.sh OUT loop-impl   # the closed loop on impl="jax" and impl="warp" side by side (needs warp-lang)
+#   benchmarks/gpu.sh OUT warp-graph-modes   # the Warp loop (B = 32768, both scenes) under each CUDA graph mode
+#   benchmarks/gpu.sh OUT train-warp  # Reach and PickCube (variable_kp, dense) trained on impl="warp"
+#   benchmarks/gpu.sh OUT train-press # the force task (envs.Press), PPO
 #
 # Wheels for a machine without mujoco / mujoco-mjx: put them in .whl/ (README, "Running on a GPU").
 set -euo pipefail
@@ -36,6 +40,20 @@ for section in "$@"; do
       python3 benchmarks/compile.py --platform "" --scenes arm cube --batch 4096 --rounds 1 --calls 10 \
         --settings "gather=--xla_disable_hlo_passes=gather_expander" --only mjx_ctrl gather \
         --json "$OUT/gpu_compile.json" ;;
+    loop-impl)
+      python3 benchmarks/run.py --skip controller robosuite --loop-batch 4096 32768 --impls jax warp \
+        --robosuite-from benchmarks/results/cpu.json --out "$OUT" --tag gpu_loop_impl ;;
+    warp-graph-modes)
+      for gm in warp jax warp_staged; do
+        python3 benchmarks/run.py --skip controller robosuite --loop-batch 32768 --impls warp --warp-graph-mode $gm \
+          --robosuite-from benchmarks/results/cpu.json --out "$OUT" --tag gpu_loop_warp_$gm
+      done ;;
+    train-warp)
+      python3 -m mjx_ctrl.cli train reach --impl warp --num-envs 4096 --out "$OUT/reach_warp" --time-limit 2 --no-video
+      python3 -m mjx_ctrl.cli train pick_cube --reward dense --impedance variable_kp --impl warp --num-evals 40 \
+        --out "$OUT/pick_warp" --time-limit 4 --no-video ;;
+    train-press)
+      python3 -m mjx_ctrl.cli train press --out "$OUT/press" --time-limit 6 --no-video ;;
     *) echo "unknown section $section" >&2; exit 2 ;;
   esac
 done
