@@ -240,3 +240,20 @@ def test_train_config_sizes_warp_for_the_batch():
     back = train.build_config("reach_tiny", impl="jax", env_overrides={"worlds": 64})
     assert "worlds" not in back["env"] and back["env"]["impl"] == "jax"
     assert train.build_config("reach_tiny", impl="warp", env_overrides={"worlds": 1000})["env"]["worlds"] == 1000
+
+
+def test_tree_where_keeps_all_world_buffers():
+    """``mjwarp.tree_where``: per-env ``where`` on leaves with the batch axis; Warp's all-worlds fields (by
+    name), scalars and leaves of another leading size come from ``old``."""
+    from mujoco.mjx.warp import types as warp_types
+
+    name = sorted(warp_types.DATA_NON_VMAP)[0]
+    done = jnp.asarray([1.0, 0.0, 1.0])
+    new = {"q": jnp.ones((3, 2)), name: jnp.ones(12), "t": jnp.ones(()), "other": jnp.ones((5,))}
+    old = jax.tree.map(jnp.zeros_like, new)
+    out = mjwarp.tree_where(done, new, old)
+    np.testing.assert_array_equal(out["q"], [[1, 1], [0, 0], [1, 1]])
+    for k in (name, "t", "other"):
+        np.testing.assert_array_equal(out[k], old[k])
+    assert mjwarp.all_worlds_field((jax.tree_util.GetAttrKey("_impl"), jax.tree_util.GetAttrKey(name)))
+    assert not mjwarp.all_worlds_field((jax.tree_util.GetAttrKey("qpos"),))
