@@ -260,10 +260,13 @@ def bench_loop(batches, scenes, substeps, log, policy_steps=1, rounds=3, save=la
     from mjx_ctrl import mjwarp, sim
 
     rows = [] if rows is None else rows
-    for scene, impl, B in [(s, i, b) for s in scenes for b in batches for i in impls]:
-        mj, arm, grip = _panda_setup(scene)
-        m = mjx.put_model(mj) if impl == "jax" else mjwarp.put_model(mj, graph_mode=graph_mode)
-        d0 = mjx.make_data(m) if impl == "jax" else mjwarp.make_data(mj, B)
+    setups = {s: _panda_setup(s) for s in scenes}
+    put = {"jax": mjx.put_model, "warp": lambda mj: mjwarp.put_model(mj, graph_mode=graph_mode)}
+    models_ = {(s, i): put[i](setups[s][0]) for s in scenes for i in impls}
+    for scene, impl, B in [(s, i, b) for s in scenes for b in batches for i in impls]:  # backends side by side
+        mj, arm, grip = setups[scene]
+        m = models_[scene, impl]
+        d0 = mjx.make_data(m) if impl == "jax" else mjwarp.make_data(mj, B)  # Warp: capacity for B worlds
         stack = sim.Stack.of(mjx_ctrl.make("OSC_POSE", arm), mjx_ctrl.make("GRIP", grip))
         qpos, qvel = _random_states(mj, B, arm=arm)
         qpos, qvel = jnp.asarray(qpos, d0.qpos.dtype), jnp.asarray(qvel, d0.qpos.dtype)
@@ -352,16 +355,17 @@ def table(result) -> str:
         lines.append(f"| {r['controller']} | {r.get('robot', 'panda')} | {r.get('distribution', 'home_0.2')} | "
                      f"{r['dtype']} | {r['batch']} | {r['arm_evals_per_s']:,.0f} | "
                      f"{r['us_per_call']:,.1f} | {loop} | {ratio} | {r['compile_s']:.1f} |")
-    lines += ["", "| closed loop (OSC_POSE + GRIP) | impl | B | substeps/s | policy steps/s | physics only substeps/s | "
-              "controller share | × robosuite env.step | compile s |", "|---|---|---|---|---|---|---|---|---|"]
+    lines += ["", "| closed loop (OSC_POSE + GRIP) | impl | B | substeps/s | policy steps/s | "
+              "physics only substeps/s | controller share | × robosuite env.step | compile s |",
+              "|---|---|---|---|---|---|---|---|---|"]
     rs = ref.get("OSC_POSE")
     for r in result["loop"]:
         ratio = _ratio(r['policy_steps_per_s'] / rs['env_steps_per_s']) if rs else "–"
         name = "Panda" if r["scene"] == "arm" else "Panda + table + cube"
         phys, share = (("– (note)", "–") if r.get("note") else
                        (f"{r['physics_only_substeps_per_s']:,.0f}", f"{100 * r['controller_share']:.1f} %"))
-        lines.append(f"| {name} | {r.get('impl', 'jax')} | {r['batch']} | {r['substeps_per_s']:,.0f} | {r['policy_steps_per_s']:,.0f} | "
-                     f"{phys} | {share} | {ratio} | {r['compile_s']:.1f} |")
+        lines.append(f"| {name} | {r.get('impl', 'jax')} | {r['batch']} | {r['substeps_per_s']:,.0f} | "
+                     f"{r['policy_steps_per_s']:,.0f} | {phys} | {share} | {ratio} | {r['compile_s']:.1f} |")
     notes = sorted({r["note"] for r in result["loop"] if r.get("note")})
     if notes:
         lines += [""] + [f"Note: {n}." for n in notes]
@@ -452,6 +456,7 @@ def merge(paths, out, tag):
 
 def main():
     import mjx_ctrl  # noqa: F401 - first: sets its XLA:CPU flags and keeps MJX's optional-backend notices quiet
+    from mjx_ctrl import mjwarp
 
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--quick", action="store_true", help="small sizes (B up to 256), for a smoke run")
@@ -466,8 +471,7 @@ def main():
     p.add_argument("--scenes", nargs="+", default=["arm", "cube"], choices=["arm", "cube"])
     p.add_argument("--impls", nargs="+", default=["jax"], choices=["jax", "warp"],
                    help="closed-loop physics backends, side by side in one run (warp: pip install 'mjx_ctrl[warp]')")
-    p.add_argument("--warp-graph-mode", default=None,
-                   choices=["none", "jax", "warp", "warp_staged", "warp_staged_ex"],
+    p.add_argument("--warp-graph-mode", default=None, choices=list(mjwarp.GRAPH_MODES),
                    help="CUDA graph capture of the Warp calls (mjwarp.put_model; default MJX's)")
     p.add_argument("--substeps", type=int, default=25)
     p.add_argument("--robosuite-python", default=os.environ.get("ROBOSUITE_PYTHON"),

@@ -1,6 +1,6 @@
 """A wiping stroke with OSC_HYBRID: B Pandas press the table with 10 N and slide 10 cm while holding it.
 
-Scene (:func:`wiping_scene`): ``models.panda_cube`` without the cube, the arm carrying a compliant wiping
+Scene (:func:`mjx_ctrl.models.wiping_scene`): ``models.panda_cube`` without the cube, the arm carrying a compliant wiping
 pad: a 1 cm ball on a sprung slide along the gripper axis (0.1 kg, 10 kN/m, critically damped; 10 N
 compresses it 1 mm), fixed to the hand 12 mm beyond the grip site, so the fingertips stay ~11 mm clear
 of the table while pressing. The only contact is pad-table (friction 1, pyramidal cone, MJX's Newton
@@ -79,15 +79,10 @@ def down_axis_angle() -> np.ndarray:
     return np.asarray(rotations.quat_to_axis_angle(jnp.asarray(q)))
 
 
-def wiping_scene() -> mujoco.MjModel:
-    """The scene of the module doc: :func:`mjx_ctrl.models.wiping_scene`."""
-    return models.wiping_scene()
-
-
 def build(force_source: str = "contact", cone: str = "pyramidal", friction=None, iterations=None, tool="pad"):
     if tool not in TIPS:
         raise ValueError(f"tool: expected one of {list(TIPS)}, got {tool!r}")
-    mj = wiping_scene() if tool == "pad" else models.panda_cube(cube_pos=(0.25, 0.3, 0.82))
+    mj = models.wiping_scene() if tool == "pad" else models.panda_cube(cube_pos=(0.25, 0.3, 0.82))
     if cone == "elliptic":
         mj.opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     if iterations is not None:

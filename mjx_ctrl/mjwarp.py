@@ -28,8 +28,8 @@ import jax.numpy as jnp
 import numpy as np
 from mujoco import mjx
 
-__all__ = ["GRAPH_MODES", "all_worlds_field", "dense_mass_matrix", "installed", "is_warp", "make_data", "prepare", "finish",
-           "put_model", "tree_where"]
+__all__ = ["GRAPH_MODES", "all_worlds_field", "dense_mass_matrix", "installed", "is_warp", "make_data", "prepare",
+           "finish", "put_model", "tree_where"]
 
 
 def installed() -> bool:

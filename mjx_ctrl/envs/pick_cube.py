@@ -73,7 +73,8 @@ def lift_reward(reach_dist, grasp, cube_height, kind: str = "robosuite", reward_
     return reward if reward_scale is None else reward * (reward_scale / 2.25)
 
 
-# contact sensors of the Warp scene: (sensor name, finger geom); each counts that geom's contacts with the cube
+# the finger geoms of robosuite's _check_grasp (finger 1 and its pad, finger 2 and its pad) and the Warp scene's
+# contact sensor for each: (sensor name, finger geom); a sensor counts that geom's contacts with the cube
 _GRASP_GEOMS = (("grasp_finger1", "gripper0_right_finger1_collision"),
                 ("grasp_finger1_pad", "gripper0_right_finger1_pad_collision"),
                 ("grasp_finger2", "gripper0_right_finger2_collision"),
@@ -161,9 +162,8 @@ class PickCube(base.ControlledEnv):
         self.home_qpos = np.array(mj.key_qpos[key], np.float64)
         self.home_ctrl = np.array(mj.key_ctrl[key], np.float64)
         cube = _geom_id(mj, models.CUBE_GEOM)
-        left = [_geom_id(mj, "gripper0_right_finger1_collision"), _geom_id(mj, "gripper0_right_finger1_pad_collision")]
-        right = [_geom_id(mj, "gripper0_right_finger2_collision"), _geom_id(mj, "gripper0_right_finger2_pad_collision")]
-        self._cube_geom, self._left, self._right = cube, tuple(left), tuple(right)
+        fingers = [_geom_id(mj, geom) for _, geom in _GRASP_GEOMS]  # finger 1, its pad, finger 2, its pad
+        self._cube_geom, self._left, self._right = cube, tuple(fingers[:2]), tuple(fingers[2:])
         self._touch_adr = None
         if impl == "warp":
             ids = [mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_SENSOR, n) for n in GRASP_SENSORS]

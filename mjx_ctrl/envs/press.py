@@ -60,9 +60,10 @@ def _to_table_np(d, frame: int, p) -> np.ndarray:
 
 
 def start_posture(mj: mujoco.MjModel, q_home: np.ndarray, arm: arm_lib.Arm, pad_geom: int, height: float,
-                  iters: int = 50) -> np.ndarray:
+                  iters: int = 50) -> tuple[np.ndarray, np.ndarray]:
     """``q_home`` with the arm moved (damped least squares on the grip site's pose, MuJoCo C) straight down
-    until the pad's lowest point is ``height`` m above the table, orientation unchanged."""
+    until the pad's lowest point is ``height`` m above the table, orientation unchanged: ``(qpos (nq,), pad
+    centre (3,) m in the table frame)``."""
     d = mujoco.MjData(mj)
     d.qpos[:] = q_home
     mujoco.mj_kinematics(mj, d)
@@ -85,9 +86,10 @@ def start_posture(mj: mujoco.MjModel, q_home: np.ndarray, arm: arm_lib.Arm, pad_
         J = np.concatenate([jp, jr])[:, dofs]
         d.qpos[qadr] += J.T @ np.linalg.solve(J @ J.T + 1e-4 * np.eye(6), err)
     mujoco.mj_kinematics(mj, d)
-    if abs(_to_table_np(d, frame, d.geom_xpos[pad_geom])[2] - models.WIPE_PAD_RADIUS - height) > 1e-3:
+    pad = _to_table_np(d, frame, d.geom_xpos[pad_geom])
+    if abs(pad[2] - models.WIPE_PAD_RADIUS - height) > 1e-3:
         raise ValueError("press: could not place the pad above the table")
-    return np.array(d.qpos)
+    return np.array(d.qpos), pad
 
 
 class Press(base.ControlledEnv):
@@ -135,16 +137,12 @@ class Press(base.ControlledEnv):
         self.force_tolerance = float(force_tolerance)
         self.init_noise = float(init_noise)
         key = mj.key(models.SCENE_KEYFRAME).id
-        self.home_qpos = np.array(mj.key_qpos[key], np.float64)
         self.home_ctrl = np.array(mj.key_ctrl[key], np.float64)
         self._truth = wrench.WrenchSource.from_model(mj, "contact")
         self._frame = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_SITE, TABLE_FRAME)
         self._pad = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_GEOM, models.WIPE_PAD_GEOM)
-        self.home_qpos = start_posture(mj, self.home_qpos, arm, self._pad, START_HEIGHT)
-        d = mujoco.MjData(mj)
-        d.qpos[:] = self.home_qpos
-        mujoco.mj_kinematics(mj, d)
-        self._pad_start = _to_table_np(d, self._frame, d.geom_xpos[self._pad])
+        self.home_qpos, self._pad_start = start_posture(mj, np.array(mj.key_qpos[key], np.float64), arm, self._pad,
+                                                        START_HEIGHT)
 
     def _to_table(self, d, p):
         return d.site_xmat[self._frame].reshape(3, 3).T @ (p - d.site_xpos[self._frame])
