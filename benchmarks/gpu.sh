@@ -44,9 +44,10 @@ for section in "$@"; do
       python3 benchmarks/run.py --skip controller robosuite --loop-batch 4096 32768 --impls jax warp \
         --robosuite-from benchmarks/results/cpu.json --out "$OUT" --tag gpu_loop_impl ;;
     warp-graph-modes)
-      for gm in warp jax warp_staged; do
+      for gm in jax warp_staged warp none; do  # one mode failing (out of memory) does not stop the others
         python3 benchmarks/run.py --skip controller robosuite --loop-batch 32768 --impls warp --warp-graph-mode $gm \
-          --robosuite-from benchmarks/results/cpu.json --out "$OUT" --tag gpu_loop_warp_$gm
+          --robosuite-from benchmarks/results/cpu.json --out "$OUT" --tag gpu_loop_warp_$gm \
+          || echo "graph mode $gm failed" >&2
       done ;;
     train-warp)
       python3 -m mjx_ctrl.cli train reach --impl warp --num-envs 4096 --out "$OUT/reach_warp" --time-limit 2 --no-video

@@ -105,8 +105,9 @@ def _used_leaves(f, *args):
 
 def _in_loop(f, n, s, d):
     """``n`` chained evaluations of the batched controller ``f(s, d)`` in one ``fori_loop``. Each adds
-    1e-30 x the previous torques' sum to every float input the controller reads, so XLA can neither
-    hoist the work out of the loop nor drop an iteration. Divided by ``n`` its time is the device time of
+    1e-30 x the previous evaluation's first torque to every float input the controller reads, so XLA can
+    neither hoist the work out of the loop nor drop an iteration (one entry, not the torques' sum: a sum is
+    one more kernel per evaluation on a GPU). Divided by ``n`` its time is the device time of
     one evaluation inside a jitted loop, without the per-call dispatch (the perturbation included)."""
     import jax
     import jax.numpy as jnp
@@ -115,7 +116,7 @@ def _in_loop(f, n, s, d):
     used = _used_leaves(f, s, d)
 
     def body(_, tau):
-        e = 1e-30 * tau.sum(-1)
+        e = 1e-30 * tau[..., 0]
 
         def nudge(x, u):
             if not u or not jnp.issubdtype(x.dtype, jnp.floating):

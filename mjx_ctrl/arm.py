@@ -49,6 +49,10 @@ class Arm:
     base_moves: bool  # False if the base site is welded to the world: its velocity is exactly zero
     nv: int
     timestep: float  # model timestep (s): robosuite's controller_freq = 1 / timestep
+    site_dofs: tuple[int, ...] = ()  # dofs that move the site (its body's and its ancestors'), ascending
+    site_root: int = 0  # the site body's root body (mjx.jac's subtree_com reference)
+    base_dofs: tuple[int, ...] = ()  # the same for the base site
+    base_root: int = 0
 
     @property
     def n(self) -> int:
@@ -139,6 +143,10 @@ class Arm:
                     base_moves = True
                 b = int(mj_model.body_parentid[b])
         return cls(
+            site_dofs=_chain_dofs(mj_model, site_body),
+            site_root=int(mj_model.body_rootid[site_body]) if site_body >= 0 else 0,
+            base_dofs=_chain_dofs(mj_model, base_body),
+            base_root=int(mj_model.body_rootid[base_body]) if base_body >= 0 else 0,
             joints=tuple(joints),
             qpos_idx=qpos_idx,
             dof_idx=dof_idx,
@@ -157,6 +165,15 @@ class Arm:
             nv=int(mj_model.nv),
             timestep=float(mj_model.opt.timestep),
         )
+
+
+def _chain_dofs(mj_model: mujoco.MjModel, body: int) -> tuple[int, ...]:
+    """The dofs of ``body`` and of its ancestors, ascending (the columns where its Jacobian can be non-zero)."""
+    chain, b = set(), body
+    while b > 0:
+        chain.add(b)
+        b = int(mj_model.body_parentid[b])
+    return tuple(i for i in range(mj_model.nv) if int(mj_model.dof_bodyid[i]) in chain)
 
 
 class ArmState(NamedTuple):
@@ -193,6 +210,30 @@ def pick(x: jnp.ndarray, idx: tuple[int, ...], axis: int = 0) -> jnp.ndarray:
     return jnp.take(x, np.asarray(idx), axis=axis)
 
 
+def chain_jacobian(d: mjx.Data, point: jnp.ndarray, dofs: tuple[int, ...], root: int
+                   ) -> tuple[jnp.ndarray, jnp.ndarray]:
+    """World-frame ``(jacp, jacr)`` (3, len(dofs)) of a ``point`` (3,) m moving with a body whose chain of
+    dofs is ``dofs`` (static; :func:`_chain_dofs`) and whose root body is ``root``: ``mjx.jac``'s formula
+    (``cdof`` about the root's subtree centre of mass) on those columns only. The other columns of
+    ``mj_jacSite`` are zero; computing just these, with the chain known before tracing, leaves no gather or
+    scatter in the compiled program (``mjx.jac`` finds the chain from the body id at run time)."""
+    cd = pick(d.cdof, dofs)  # (k, 6): [angular, linear] motion of each dof
+    offset = point - d.subtree_com[root]
+    w, v = cd[:, :3].T, cd[:, 3:].T  # (3, k)
+    cross = jnp.stack([w[1] * offset[2] - w[2] * offset[1], w[2] * offset[0] - w[0] * offset[2],
+                       w[0] * offset[1] - w[1] * offset[0]])
+    return v + cross, w
+
+
+def _columns(x: jnp.ndarray, have: tuple[int, ...], want: tuple[int, ...]) -> jnp.ndarray:
+    """Columns ``want`` of a (3, nv) matrix held as its columns ``have`` (the others zero)."""
+    if tuple(have) == tuple(want):
+        return x
+    pos = {c: i for i, c in enumerate(have)}
+    xz = jnp.concatenate([x, jnp.zeros((x.shape[0], 1), x.dtype)], axis=1)
+    return jnp.take(xz, np.asarray([pos.get(c, len(have)) for c in want], dtype=np.int32), axis=1)
+
+
 def site_jacobian(m: mjx.Model, d: mjx.Data, site_id: int, body_id: int) -> tuple[jnp.ndarray, jnp.ndarray]:
     """World-frame ``(jacp, jacr)`` of a site, each ``(3, nv)`` (the layout of ``mj_jacSite``)."""
     jp, jr = mjx.jac(m, d, d.site_xpos[site_id], body_id)
@@ -211,11 +252,16 @@ def read(arm: Arm, m: mjx.Model, d: mjx.Data) -> ArmState:
     qd = pick(d.qvel, dof)
     M = pick(pick(_dense_m(m, d), dof, 0), dof, 1)
     bias = pick(d.qfrc_bias, dof)
-    if arm.site_id >= 0:
-        jp, jr = site_jacobian(m, d, arm.site_id, arm.site_body)
+    if arm.site_id >= 0 and not arm.site_dofs:  # a site welded to the world
         pos, rot = d.site_xpos[arm.site_id], d.site_xmat[arm.site_id].reshape(3, 3)
-        vel, omega = linalg.mv(jp, d.qvel), linalg.mv(jr, d.qvel)
-        J_pos, J_ori = pick(jp, dof, 1), pick(jr, dof, 1)
+        vel = omega = jnp.zeros(3, d.qpos.dtype)
+        J_pos = J_ori = jnp.zeros((3, arm.n), d.qpos.dtype)
+    elif arm.site_id >= 0:
+        pos, rot = d.site_xpos[arm.site_id], d.site_xmat[arm.site_id].reshape(3, 3)
+        jp, jr = chain_jacobian(d, pos, arm.site_dofs, arm.site_root)
+        v = pick(d.qvel, arm.site_dofs)
+        vel, omega = linalg.mv(jp, v), linalg.mv(jr, v)
+        J_pos, J_ori = _columns(jp, arm.site_dofs, dof), _columns(jr, arm.site_dofs, dof)
     else:
         z3 = jnp.zeros(3, d.qpos.dtype)
         pos, rot, vel, omega = z3, jnp.eye(3, dtype=d.qpos.dtype), z3, z3
@@ -233,8 +279,9 @@ def base_pose(arm: Arm, d: mjx.Data) -> Optional[tuple[jnp.ndarray, jnp.ndarray]
 def base_velocity(arm: Arm, m: mjx.Model, d: mjx.Data) -> tuple[jnp.ndarray, jnp.ndarray]:
     """World linear (3,) m/s and angular (3,) rad/s velocity of the base site (exact zeros for a base welded
     to the world or no base site)."""
-    if arm.base_site_id < 0 or not arm.base_moves:
+    if arm.base_site_id < 0 or not arm.base_moves or not arm.base_dofs:
         z = jnp.zeros(3, d.qvel.dtype)
         return z, z
-    jp, jr = site_jacobian(m, d, arm.base_site_id, arm.base_body)
-    return linalg.mv(jp, d.qvel), linalg.mv(jr, d.qvel)
+    jp, jr = chain_jacobian(d, d.site_xpos[arm.base_site_id], arm.base_dofs, arm.base_root)
+    v = pick(d.qvel, arm.base_dofs)
+    return linalg.mv(jp, v), linalg.mv(jr, v)

@@ -85,7 +85,7 @@ def put_model(mj, device=None, solver_warnings: bool = False, graph_mode: Option
 
 
 def make_data(mj, worlds: int, contacts_per_world: Optional[int] = None,
-              constraints_per_world: Optional[int] = None) -> mjx.Data:
+              constraints_per_world: Optional[int] = None, ccd_per_world: Optional[int] = None) -> mjx.Data:
     """``mjx.make_data`` of the ``mujoco.MjModel`` ``mj`` on Warp, with room for ``worlds`` batched worlds.
 
     MuJoCo Warp allocates contacts for all worlds together (``naconmax``) and constraint rows per world
@@ -93,23 +93,47 @@ def make_data(mj, worlds: int, contacts_per_world: Optional[int] = None,
     bodies, explicit pairs; at least 4), and room for every joint limit and friction-loss row plus 4 rows
     per contact (pyramidal cone, condim 3) and 8 spare. Warp drops contacts past ``naconmax``: give larger
     capacities for contact-rich scenes. The data is one world: ``jax.vmap`` a ``replace`` over it.
+
+    ``ccd_per_world`` (``naccdmax / worlds``): pairs resolved by Warp's convex collider (GJK / EPA, e.g.
+    box-box) at once in one world; default: every such pair of the model (at least 1). Warp allocates
+    EPA scratch for ``naccdmax`` pairs on every call (~2 KB each: 2 GB at MJX's default, ``naconmax``,
+    for the Panda + cube at 32768 worlds; 0.5 GB with this default).
     """
     _require()
+    pairs = _collision_pairs(mj)
     if contacts_per_world is None:
-        contacts_per_world = max(4, 4 * _collision_pairs(mj))
+        contacts_per_world = max(4, 4 * len(pairs))
+    if ccd_per_world is None:
+        ccd_per_world = max(1, sum(_convex(mj, g1, g2) for g1, g2 in pairs))
+    naconmax = int(worlds) * int(contacts_per_world)
     if constraints_per_world is None:
         nlim = int(np.sum(mj.jnt_limited)) + int(np.sum(mj.dof_frictionloss > 0))
         constraints_per_world = nlim + 4 * contacts_per_world + 8
-    return mjx.make_data(mj, impl="warp", naconmax=int(worlds) * int(contacts_per_world),
-                         njmax=int(constraints_per_world))
+    return mjx.make_data(mj, impl="warp", naconmax=naconmax, njmax=int(constraints_per_world),
+                         naccdmax=min(naconmax, int(worlds) * int(ccd_per_world)))
 
 
-def _collision_pairs(mj) -> int:
-    """Geom pairs of different bodies whose contype/conaffinity allow contact (upper bound; excludes ignored)."""
+def _collision_pairs(mj) -> list[tuple[int, int]]:
+    """Geom pairs of different bodies whose contype/conaffinity allow contact, and the explicit pairs
+    (an upper bound: excluded body pairs are kept)."""
     ct, ca, body = np.asarray(mj.geom_contype), np.asarray(mj.geom_conaffinity), np.asarray(mj.geom_bodyid)
     ok = ((ct[:, None] & ca[None, :]) | (ca[:, None] & ct[None, :])) != 0
     ok &= body[:, None] != body[None, :]
-    return int(np.triu(ok, 1).sum()) + int(mj.npair)
+    i, j = np.nonzero(np.triu(ok, 1))
+    return [(int(a), int(b)) for a, b in zip(i, j)] + [(int(a), int(b)) for a, b in zip(mj.pair_geom1,
+                                                                                      mj.pair_geom2)]
+
+
+def _convex(mj, g1: int, g2: int) -> bool:
+    """Whether MuJoCo Warp resolves the geom pair with its convex collider (its collision table)."""
+    from mujoco.mjx.third_party.mujoco_warp._src import collision_driver as cd
+    from mujoco.mjx.third_party.mujoco_warp._src.types import CollisionType, DisableBit, GeomType
+
+    t = tuple(sorted((int(mj.geom_type[g1]), int(mj.geom_type[g2]))))
+    key = (GeomType(t[0]), GeomType(t[1]))
+    if key == (GeomType.BOX, GeomType.BOX) and mj.opt.disableflags & int(DisableBit.NATIVECCD):
+        return False
+    return cd.MJ_COLLISION_TABLE.get(key) == CollisionType.CONVEX
 
 
 def all_worlds_field(path) -> bool:

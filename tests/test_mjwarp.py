@@ -257,3 +257,18 @@ def test_tree_where_keeps_all_world_buffers():
         np.testing.assert_array_equal(out[k], old[k])
     assert mjwarp.all_worlds_field((jax.tree_util.GetAttrKey("_impl"), jax.tree_util.GetAttrKey(name)))
     assert not mjwarp.all_worlds_field((jax.tree_util.GetAttrKey("qpos"),))
+
+
+@needs_warp
+def test_make_data_capacities_per_scene():
+    # naccdmax: one convex-collider slot per pair Warp resolves by GJK / EPA (the cube scene's seven
+    # finger/cube box-box pairs), not MJX's default naconmax: Warp allocates EPA scratch for naccdmax
+    # pairs on every call.
+    cube = models.panda_cube()
+    d = mjwarp.make_data(cube, 16)
+    assert (d._impl.naconmax, d._impl.naccdmax, d._impl.njmax) == (16 * 32, 16 * 7, 154)
+    d = mjwarp.make_data(models.panda(), 16)  # no contact pair at all: the minimum of one slot per world
+    assert (d._impl.naconmax, d._impl.naccdmax) == (16 * 4, 16)
+    d = mjwarp.make_data(cube, 8, contacts_per_world=10, ccd_per_world=3, constraints_per_world=60)
+    assert (d._impl.naconmax, d._impl.naccdmax, d._impl.njmax) == (80, 24, 60)
+    assert mjwarp.make_data(cube, 4, contacts_per_world=2)._impl.naccdmax == 8  # never above naconmax

@@ -385,3 +385,50 @@ def test_models_module_does_not_import_jax():
         "assert 'jax' not in sys.modules, 'jax was imported'\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+
+
+def _scene_arms():
+    two = models.two_pandas(cube=True)
+    a1 = models.panda_names(models.TWO_PANDAS_PREFIXES[1])
+    wipe = models.wiping_scene()
+    return [
+        ("panda", models.panda(), models.PANDA_SITE, models.PANDA_ARM_JOINTS, models.PANDA_BASE_SITE),
+        ("ur5e", models.ur5e(), models.UR5E_SITE, models.UR5E_ARM_JOINTS, models.UR5E_BASE_SITE),
+        ("panda_cube", models.panda_cube(), models.PANDA_SITE, models.PANDA_ARM_JOINTS, models.PANDA_BASE_SITE),
+        ("two_pandas_a1", two, a1.site, a1.arm_joints, a1.base_site),
+        # the fingers' chain does not hold the grip site: columns outside the site's chain are zeros
+        ("panda_fingers", models.panda(), models.PANDA_SITE, models.PANDA_GRIPPER_JOINTS, None),
+        ("wiping", wipe, models.PANDA_SITE, models.PANDA_ARM_JOINTS, models.PANDA_BASE_SITE),
+    ]
+
+
+@pytest.mark.parametrize("case", _scene_arms(), ids=lambda c: c[0])
+def test_arm_read_jacobian_matches_mj_jacsite(case):
+    # arm.read computes the site Jacobian on the site's static chain of dofs; it must equal MuJoCo C's
+    # mj_jacSite on the arm's columns, and the site velocity J_full qvel, at random states of every dof.
+    from mjx_ctrl import arm as arm_lib
+
+    _, m, site, joints, base_site = case
+    arm = arm_lib.Arm.from_model(m, site=site, joints=joints, base_site=base_site)
+    rng = np.random.default_rng(3)
+    mx = mjx.put_model(m)
+    d0 = mjx.make_data(mx)
+    read = jax.jit(lambda q, v: arm_lib.read(arm, mx, mjx.forward(mx, d0.replace(qpos=q, qvel=v))))
+    d = mujoco.MjData(m)
+    sid = _id(m, mujoco.mjtObj.mjOBJ_SITE, site)
+    for _ in range(3):
+        mujoco.mj_resetData(m, d)
+        for j in range(m.njnt):  # hinge and slide joints moved; free joints (cube, pad) left at qpos0
+            if m.jnt_type[j] in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
+                d.qpos[m.jnt_qposadr[j]] += 0.3 * rng.standard_normal()
+        d.qvel[:] = rng.standard_normal(m.nv)
+        mujoco.mj_forward(m, d)
+        jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+        mujoco.mj_jacSite(m, d, jacp, jacr, sid)
+        got = read(jnp.asarray(d.qpos), jnp.asarray(d.qvel))
+        dof = list(arm.dof_idx)
+        np.testing.assert_allclose(got.J_pos, jacp[:, dof], atol=1e-10)
+        np.testing.assert_allclose(got.J_ori, jacr[:, dof], atol=1e-10)
+        np.testing.assert_allclose(got.vel, jacp @ d.qvel, atol=1e-10)
+        np.testing.assert_allclose(got.omega, jacr @ d.qvel, atol=1e-10)
+        np.testing.assert_allclose(got.pos, d.site_xpos[sid], atol=1e-12)
