@@ -387,6 +387,15 @@ def test_models_module_does_not_import_jax():
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
 
 
+def _mobile_panda():
+    """The Panda on a base that slides along x and turns about z (two dofs ahead of the arm's)."""
+    spec = mujoco.MjSpec.from_string(models.panda_xml_string())
+    base = spec.body(models.PANDA_BASE_BODY)
+    base.add_joint(name="base_x", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0])
+    base.add_joint(name="base_yaw", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1])
+    return spec.compile()
+
+
 def _scene_arms():
     two = models.two_pandas(cube=True)
     a1 = models.panda_names(models.TWO_PANDAS_PREFIXES[1])
@@ -399,13 +408,15 @@ def _scene_arms():
         # the fingers' chain does not hold the grip site: columns outside the site's chain are zeros
         ("panda_fingers", models.panda(), models.PANDA_SITE, models.PANDA_GRIPPER_JOINTS, None),
         ("wiping", wipe, models.PANDA_SITE, models.PANDA_ARM_JOINTS, models.PANDA_BASE_SITE),
+        ("mobile_base", _mobile_panda(), models.PANDA_SITE, models.PANDA_ARM_JOINTS, models.PANDA_BASE_SITE),
     ]
 
 
 @pytest.mark.parametrize("case", _scene_arms(), ids=lambda c: c[0])
 def test_arm_read_jacobian_matches_mj_jacsite(case):
     # arm.read computes the site Jacobian on the site's static chain of dofs; it must equal MuJoCo C's
-    # mj_jacSite on the arm's columns, and the site velocity J_full qvel, at random states of every dof.
+    # mj_jacSite on the arm's columns, and the site velocity J_full qvel, at random states of every dof;
+    # so must the base site's velocity (exact zeros where the base is welded to the world).
     from mjx_ctrl import arm as arm_lib
 
     _, m, site, joints, base_site = case
@@ -413,9 +424,15 @@ def test_arm_read_jacobian_matches_mj_jacsite(case):
     rng = np.random.default_rng(3)
     mx = mjx.put_model(m)
     d0 = mjx.make_data(mx)
-    read = jax.jit(lambda q, v: arm_lib.read(arm, mx, mjx.forward(mx, d0.replace(qpos=q, qvel=v))))
+    def read(q, v):
+        dx = mjx.forward(mx, d0.replace(qpos=q, qvel=v))
+        return arm_lib.read(arm, mx, dx), arm_lib.base_velocity(arm, mx, dx)
+
+    read = jax.jit(read)
     d = mujoco.MjData(m)
     sid = _id(m, mujoco.mjtObj.mjOBJ_SITE, site)
+    bsid = _id(m, mujoco.mjtObj.mjOBJ_SITE, base_site) if base_site else -1
+    assert arm.base_moves == (case[0] == "mobile_base")
     for _ in range(3):
         mujoco.mj_resetData(m, d)
         for j in range(m.njnt):  # hinge and slide joints moved; free joints (cube, pad) left at qpos0
@@ -425,8 +442,13 @@ def test_arm_read_jacobian_matches_mj_jacsite(case):
         mujoco.mj_forward(m, d)
         jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
         mujoco.mj_jacSite(m, d, jacp, jacr, sid)
-        got = read(jnp.asarray(d.qpos), jnp.asarray(d.qvel))
+        got, (v_base, w_base) = read(jnp.asarray(d.qpos), jnp.asarray(d.qvel))
         dof = list(arm.dof_idx)
+        if bsid >= 0:
+            bp, br = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+            mujoco.mj_jacSite(m, d, bp, br, bsid)
+            np.testing.assert_allclose(v_base, bp @ d.qvel, atol=1e-10)
+            np.testing.assert_allclose(w_base, br @ d.qvel, atol=1e-10)
         np.testing.assert_allclose(got.J_pos, jacp[:, dof], atol=1e-10)
         np.testing.assert_allclose(got.J_ori, jacr[:, dof], atol=1e-10)
         np.testing.assert_allclose(got.vel, jacp @ d.qvel, atol=1e-10)
