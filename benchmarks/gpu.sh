@@ -10,6 +10,7 @@
 #   benchmarks/gpu.sh OUT warp-graph-modes   # the Warp loop (B = 32768, both scenes) under each CUDA graph mode
 #   benchmarks/gpu.sh OUT train-warp  # Reach and PickCube (variable_kp, dense) trained on impl="warp"
 #   benchmarks/gpu.sh OUT train-press # the force task (envs.Press), PPO
+#   benchmarks/gpu.sh OUT train-fast-compile  # Reach (jax) and PickCube (warp) with --fast-compile, cold cache
 #
 # Wheels for a machine without mujoco / mujoco-mjx: put them in .whl/ (README, "Running on a GPU").
 set -euo pipefail
@@ -55,6 +56,11 @@ for section in "$@"; do
         --out "$OUT/pick_warp" --time-limit 4 --no-video ;;
     train-press)
       python3 -m mjx_ctrl.cli train press --out "$OUT/press" --time-limit 6 --no-video ;;
+    train-fast-compile)
+      python3 -m mjx_ctrl.cli train reach --num-envs 4096 --fast-compile --no-cache --out "$OUT/reach_jax_fast" \
+        --time-limit 2.5 --no-video
+      python3 -m mjx_ctrl.cli train pick_cube --reward dense --impedance variable_kp --impl warp --num-evals 40 \
+        --fast-compile --no-cache --out "$OUT/pick_warp_fast" --time-limit 3 --no-video ;;
     *) echo "unknown section $section" >&2; exit 2 ;;
   esac
 done
