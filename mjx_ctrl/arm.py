@@ -214,9 +214,9 @@ def chain_jacobian(d: mjx.Data, point: jnp.ndarray, dofs: tuple[int, ...], root:
                    ) -> tuple[jnp.ndarray, jnp.ndarray]:
     """World-frame ``(jacp, jacr)`` (3, len(dofs)) of a ``point`` (3,) m moving with a body whose chain of
     dofs is ``dofs`` (static; :func:`_chain_dofs`) and whose root body is ``root``: ``mjx.jac``'s formula
-    (``cdof`` about the root's subtree centre of mass) on those columns only. The other columns of
-    ``mj_jacSite`` are zero; computing just these, with the chain known before tracing, leaves no gather or
-    scatter in the compiled program (``mjx.jac`` finds the chain from the body id at run time)."""
+    (``cdof`` about the root's subtree centre of mass) on those columns only (the other columns of
+    ``mj_jacSite`` are zero). With the chain known before tracing, the compiled program has no gather or
+    scatter (``mjx.jac`` finds the chain from the body id at run time: 3 more GPU kernels per read)."""
     cd = pick(d.cdof, dofs)  # (k, 6): [angular, linear] motion of each dof
     offset = point - d.subtree_com[root]
     w, v = cd[:, :3].T, cd[:, 3:].T  # (3, k)
@@ -234,12 +234,6 @@ def _columns(x: jnp.ndarray, have: tuple[int, ...], want: tuple[int, ...]) -> jn
     return jnp.take(xz, np.asarray([pos.get(c, len(have)) for c in want], dtype=np.int32), axis=1)
 
 
-def site_jacobian(m: mjx.Model, d: mjx.Data, site_id: int, body_id: int) -> tuple[jnp.ndarray, jnp.ndarray]:
-    """World-frame ``(jacp, jacr)`` of a site, each ``(3, nv)`` (the layout of ``mj_jacSite``)."""
-    jp, jr = mjx.jac(m, d, d.site_xpos[site_id], body_id)
-    return jp.T, jr.T
-
-
 def read(arm: Arm, m: mjx.Model, d: mjx.Data) -> ArmState:
     """Reads the arm state from ``d`` (after ``fwd_position`` + ``fwd_velocity``): world frame, shapes as in
     :class:`ArmState`. Without a site, the pose is the identity and the Jacobians are zeros.
@@ -252,20 +246,15 @@ def read(arm: Arm, m: mjx.Model, d: mjx.Data) -> ArmState:
     qd = pick(d.qvel, dof)
     M = pick(pick(_dense_m(m, d), dof, 0), dof, 1)
     bias = pick(d.qfrc_bias, dof)
-    if arm.site_id >= 0 and not arm.site_dofs:  # a site welded to the world
+    z3, zj = jnp.zeros(3, d.qpos.dtype), jnp.zeros((3, arm.n), d.qpos.dtype)
+    pos, rot, vel, omega, J_pos, J_ori = z3, jnp.eye(3, dtype=d.qpos.dtype), z3, z3, zj, zj
+    if arm.site_id >= 0:
         pos, rot = d.site_xpos[arm.site_id], d.site_xmat[arm.site_id].reshape(3, 3)
-        vel = omega = jnp.zeros(3, d.qpos.dtype)
-        J_pos = J_ori = jnp.zeros((3, arm.n), d.qpos.dtype)
-    elif arm.site_id >= 0:
-        pos, rot = d.site_xpos[arm.site_id], d.site_xmat[arm.site_id].reshape(3, 3)
+    if arm.site_id >= 0 and arm.site_dofs:  # (a site welded to the world keeps the zero velocity and J)
         jp, jr = chain_jacobian(d, pos, arm.site_dofs, arm.site_root)
         v = pick(d.qvel, arm.site_dofs)
         vel, omega = linalg.mv(jp, v), linalg.mv(jr, v)
         J_pos, J_ori = _columns(jp, arm.site_dofs, dof), _columns(jr, arm.site_dofs, dof)
-    else:
-        z3 = jnp.zeros(3, d.qpos.dtype)
-        pos, rot, vel, omega = z3, jnp.eye(3, dtype=d.qpos.dtype), z3, z3
-        J_pos = J_ori = jnp.zeros((3, arm.n), d.qpos.dtype)
     return ArmState(q=q, qd=qd, pos=pos, rot=rot, vel=vel, omega=omega, J_pos=J_pos, J_ori=J_ori, M=M, bias=bias)
 
 

@@ -288,3 +288,39 @@ def pytest_collection_modifyitems(config, items):
     for i, item in enumerate(items):
         first.setdefault(_unit(item), i)
     items.sort(key=lambda it: (-UNIT_SECONDS.get(_unit(it), 10), first[_unit(it)]))
+
+
+def render_rollout_frames(gif_path, task: str, timeout: float = 600, **env_kwargs) -> tuple[int, int, str]:
+    """``train.render_rollout`` of a 3-step episode of an untrained policy on ``train.make_env(task,
+    **env_kwargs)`` in a subprocess (MUJOCO_GL=egl: the GL backend is fixed at import). Returns (frames in
+    the GIF, red pixels in its first frame, the subprocess's stdout); red is what the overlays (target
+    sphere, cube box) are drawn in and the arm, table and background are not."""
+    import subprocess
+    import sys
+    import textwrap
+
+    code = textwrap.dedent(f"""
+        import jax, numpy as np
+        from PIL import Image
+        from brax.training.acme import running_statistics
+        from brax.training.agents.ppo import networks as ppo_networks
+        from mjx_ctrl import train
+        env = train.make_env({task!r}, **{env_kwargs!r})
+        nets = train.network_factory({{"policy_hidden": [8], "value_hidden": [8]}})(
+            env.observation_size, env.action_size, preprocess_observations_fn=running_statistics.normalize)
+        norm = running_statistics.init_state(jax.ShapeDtypeStruct((env.observation_size,), np.float32))
+        params = (norm, nets.policy_network.init(jax.random.PRNGKey(0)))
+        path, msg = train.render_rollout(env, ppo_networks.make_inference_fn(nets), params, 3,
+                                         {str(gif_path)!r}, width=160, height=120)
+        print(msg)
+        im = Image.open(path)
+        rgb = np.asarray(im.convert("RGB")).astype(int)
+        red = (rgb[..., 0] > 120) & (rgb[..., 1] < 0.5 * rgb[..., 0]) & (rgb[..., 2] < 0.5 * rgb[..., 0])
+        print("RESULT", im.n_frames, int(red.sum()))
+    """)
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    r = subprocess.run([sys.executable, "-c", code], cwd=root, env=dict(os.environ, MUJOCO_GL="egl"),
+                       capture_output=True, text=True, timeout=timeout)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:]
+    frames, red = map(int, r.stdout.split("RESULT")[1].split())
+    return frames, red, r.stdout

@@ -23,6 +23,7 @@ from brax.io import mjcf
 import mjx_ctrl
 from mjx_ctrl import envs, models
 from mjx_ctrl.envs import _brax_compat
+from conftest import render_rollout_frames
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -405,29 +406,6 @@ def test_render_rollout_draws_the_cube(tmp_path):
     the check counts red pixels in the first frame, which the white arm, beige table and black
     background do not have, and checks the GIF's frame count.
     """
-    code = textwrap.dedent(f"""
-        import jax, numpy as np
-        from PIL import Image
-        from brax.training.acme import running_statistics
-        from brax.training.agents.ppo import networks as ppo_networks
-        from mjx_ctrl import train
-        env = train.make_env("pick_cube")
-        nets = train.network_factory({{"policy_hidden": [8], "value_hidden": [8]}})(
-            env.observation_size, env.action_size, preprocess_observations_fn=running_statistics.normalize)
-        norm = running_statistics.init_state(jax.ShapeDtypeStruct((env.observation_size,), np.float32))
-        params = (norm, nets.policy_network.init(jax.random.PRNGKey(0)))
-        path, msg = train.render_rollout(env, ppo_networks.make_inference_fn(nets), params, 3,
-                                         {str(tmp_path / "r.gif")!r}, width=160, height=120)
-        print(msg)
-        im = Image.open(path)
-        frames = im.n_frames
-        rgb = np.asarray(im.convert("RGB")).astype(int)
-        red = (rgb[..., 0] > 120) & (rgb[..., 1] < 0.5 * rgb[..., 0]) & (rgb[..., 2] < 0.5 * rgb[..., 0])
-        print("RESULT", frames, int(red.sum()))
-    """)
-    env = dict(os.environ, MUJOCO_GL="egl")
-    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:]
-    frames, red = map(int, r.stdout.split("RESULT")[1].split())
+    frames, red, out = render_rollout_frames(tmp_path / "r.gif", "pick_cube")
     assert frames == 3
-    assert red >= 4, r.stdout
+    assert red >= 4, out

@@ -14,7 +14,7 @@ from mujoco import mjx
 
 import mjx_ctrl
 from mjx_ctrl import mjwarp, models, sim, states
-from conftest import precision
+from conftest import precision, render_rollout_frames
 
 needs_warp = pytest.mark.skipif(not mjwarp.installed(), reason="warp-lang not installed: pip install 'mjx_ctrl[warp]'")
 B = 8
@@ -279,33 +279,6 @@ def test_render_rollout_on_warp(tmp_path):
     """``train.render_rollout`` (what ``--video`` writes) on a Warp Reach env: one world, unbatched reset and
     step, a GIF with one frame per step and the red target overlay drawn (MUJOCO_GL=egl, in a subprocess:
     the GL backend is fixed at import)."""
-    import os
-    import subprocess
-    import sys
-    import textwrap
-
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    code = textwrap.dedent(f"""
-        import jax, numpy as np
-        from PIL import Image
-        from brax.training.acme import running_statistics
-        from brax.training.agents.ppo import networks as ppo_networks
-        from mjx_ctrl import train
-        env = train.make_env("reach", impl="warp", worlds=1, substeps=2)
-        nets = train.network_factory({{"policy_hidden": [8], "value_hidden": [8]}})(
-            env.observation_size, env.action_size, preprocess_observations_fn=running_statistics.normalize)
-        norm = running_statistics.init_state(jax.ShapeDtypeStruct((env.observation_size,), np.float32))
-        params = (norm, nets.policy_network.init(jax.random.PRNGKey(0)))
-        path, msg = train.render_rollout(env, ppo_networks.make_inference_fn(nets), params, 3,
-                                         {str(tmp_path / "r.gif")!r}, width=160, height=120)
-        print(msg)
-        im = Image.open(path)
-        rgb = np.asarray(im.convert("RGB")).astype(int)
-        red = (rgb[..., 0] > 120) & (rgb[..., 1] < 0.5 * rgb[..., 0]) & (rgb[..., 2] < 0.5 * rgb[..., 0])
-        print("RESULT", im.n_frames, int(red.sum()))
-    """)
-    env = dict(os.environ, MUJOCO_GL="egl")
-    r = subprocess.run([sys.executable, "-c", code], cwd=root, env=env, capture_output=True, text=True, timeout=900)
-    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:]
-    frames, red = map(int, r.stdout.split("RESULT")[1].split())
-    assert frames == 3 and red >= 4, r.stdout[-2000:]
+    frames, red, out = render_rollout_frames(tmp_path / "r.gif", "reach", timeout=900, impl="warp", worlds=1,
+                                             substeps=2)
+    assert frames == 3 and red >= 4, out[-2000:]
