@@ -331,8 +331,10 @@ def test_brax_compat_shim_on_two_cpu_devices():
     if not hasattr(jax, "device_put_replicated"):
         pytest.skip("this jax has no device_put_replicated to compare against")
     code = textwrap.dedent("""
+        import sys
         import jax
         assert jax.local_device_count() == 2, jax.local_devices()
+        sys.path.insert(0, "tests")  # test_envs imports conftest's helpers as pytest's rootdir-relative import does
         from tests.test_envs import _shim_check
         _shim_check(jax.local_devices())
         print("ok")
