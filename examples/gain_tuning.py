@@ -2,6 +2,7 @@
 
     python examples/gain_tuning.py                       # 1024 arms, 10 policy steps, 30 Adam steps
     python examples/gain_tuning.py --arms 64 --steps 4 --iters 10 --plot gains.png
+    python examples/gain_tuning.py --float32 --steps 5 --iters 12     # 1024 arms, ~30 min on 2 CPU cores
 
 Every arm of a batch (near robosuite's init pose) gets a random target pose within ±15 cm; the objective is
 the mean squared position error after each policy step plus 1e-6 · mean |τ|² (see ``tracking.py``).
@@ -40,15 +41,18 @@ def run(arms=1024, steps=10, substeps=25, iters=30, lr=0.1, seed=0, log=print) -
     gains = ("log_kp", "log_damping_ratio")
     opt = optax.adam(lr)
     state = opt.init({k: theta[k] for k in gains})
-    out = dict(adam=[], grid=[], arms=arms, steps=steps, substeps=substeps, iters=iters)
+    out = dict(adam=[], grid=[], arms=arms, steps=steps, substeps=substeps, iters=iters,
+               dtype=str(jnp.result_type(float)), seconds=[])
     t0 = time.perf_counter()
     for i in range(iters):
         (loss, _), g = vg(theta, train)
         upd, state = opt.update({k: g[k] for k in gains}, state)
         theta = dict(theta, **optax.apply_updates({k: theta[k] for k in gains}, upd))
         out["adam"].append(float(loss))
-        log(f"adam {i:3d} loss {float(loss):.5f}  kp {np.round(np.exp(theta['log_kp']), 1).tolist()}  "
-            f"ζ {np.round(np.exp(theta['log_damping_ratio']), 2).tolist()}  ({time.perf_counter() - t0:.0f} s)")
+        out["seconds"].append(time.perf_counter() - t0)
+        kp, zeta = np.exp(np.asarray(theta["log_kp"], float)), np.exp(np.asarray(theta["log_damping_ratio"], float))
+        log(f"adam {i:3d} loss {float(loss):.5f}  kp {np.round(kp, 1).tolist()}  ζ {np.round(zeta, 2).tolist()}  "
+            f"({time.perf_counter() - t0:.0f} s)")
     out["adam_kp"] = np.exp(np.asarray(theta["log_kp"])).tolist()
     out["adam_damping_ratio"] = np.exp(np.asarray(theta["log_damping_ratio"])).tolist()
     out["adam_test"] = float(vg(theta, test)[0][0])

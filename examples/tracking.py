@@ -128,9 +128,14 @@ def example_main(argv, doc: str, run, plot, *, arms: int, iters: int, plot_name:
     p.add_argument("--iters", type=int, default=iters)
     if lr is not None:
         p.add_argument("--lr", type=float, default=lr)
+    p.add_argument("--float32", action="store_true",
+                   help="float32 instead of float64 (about half the time and memory; fine for gain tuning, "
+                        "too coarse for identifying small effects)")
     p.add_argument("--plot", default=plot_name)
     p.add_argument("--json", default=None)
     a = p.parse_args(argv)
+    if a.float32:
+        jax.config.update("jax_enable_x64", False)
     out = run(a.arms, a.steps, a.substeps, a.iters, **({"lr": a.lr} if lr is not None else {}))
     plot(out, a.plot)
     if a.json:
