@@ -55,7 +55,7 @@ def _demo(args) -> int:
     def policy(d, tp, tr):
         """A proportional "teleoperator": base-frame deltas towards the target, in action units."""
         p, r = d.site_xpos[arm.site_id], d.site_xmat[arm.site_id].reshape(3, 3)
-        o, ro = d.site_xpos[arm.base_site_id], d.site_xmat[arm.base_site_id].reshape(3, 3)
+        ro = d.site_xmat[arm.base_site_id].reshape(3, 3)
         dp = ro.T @ (tp - p) / 0.05
         dr = ro.T @ rotations.mat_to_axis_angle(tr @ r.T) / 0.5
         return jnp.clip(jnp.concatenate([dp, dr]), -1.0, 1.0)

@@ -25,7 +25,7 @@ import numpy as np
 from mjx_ctrl import arm as arm_lib
 from mjx_ctrl import base, compat, interpolators, rotations
 from mjx_ctrl.controllers import opspace
-from mjx_ctrl.linalg import mm, mv, tmv
+from mjx_ctrl.linalg import mm, mv
 
 
 class OSCState(NamedTuple):

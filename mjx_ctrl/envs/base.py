@@ -43,7 +43,6 @@ from typing import Any, Dict, Mapping, Optional, Sequence, Tuple, Union
 import jax
 import jax.numpy as jnp
 import mujoco
-import numpy as np
 from brax.envs import base as brax_base
 from flax import struct
 from mujoco import mjx
