@@ -6,7 +6,8 @@
 #   benchmarks/gpu.sh OUT accuracy    # float32 vs float64 torques at every state distribution
 #   benchmarks/gpu.sh OUT loop        # the closed loop (OSC_POSE + GRIP), arm and cube scenes
 #   benchmarks/gpu.sh OUT compile     # cold compile of one policy step, with and without the gather flag
-#   benchmarks/gpu.sh OUT loop-impl   # the closed loop on impl="jax" and impl="warp" side by side (needs warp-lang)
+#   benchmarks/gpu.sh OUT loop-impl   # the closed loop on impl="jax", "warp" (step1/step2) and "warp-forward"
+#                                     # (mjx.forward + mjx.step) side by side (needs warp-lang)
 #   benchmarks/gpu.sh OUT warp-graph-modes   # the Warp loop (B = 32768, both scenes) under each CUDA graph mode
 #   benchmarks/gpu.sh OUT train-warp  # Reach and PickCube (variable_kp, dense) trained on impl="warp"
 #   benchmarks/gpu.sh OUT train-press # the force task (envs.Press), PPO
@@ -42,7 +43,7 @@ for section in "$@"; do
         --settings "gather=--xla_disable_hlo_passes=gather_expander" --only mjx_ctrl gather \
         --json "$OUT/gpu_compile.json" ;;
     loop-impl)
-      python3 benchmarks/run.py --skip controller robosuite --loop-batch 4096 32768 --impls jax warp \
+      python3 benchmarks/run.py --skip controller robosuite --loop-batch 4096 32768 --impls jax warp warp-forward \
         --robosuite-from benchmarks/results/cpu.json --out "$OUT" --tag gpu_loop_impl ;;
     warp-graph-modes)
       for gm in jax warp_staged warp none; do  # one mode failing (out of memory) does not stop the others

@@ -262,9 +262,11 @@ def bench_loop(batches, scenes, substeps, log, policy_steps=1, rounds=3, save=la
 
     rows = [] if rows is None else rows
     setups = {s: _panda_setup(s) for s in scenes}
-    put = {"jax": mjx.put_model, "warp": lambda mj: mjwarp.put_model(mj, graph_mode=graph_mode)}
+    warp = lambda mj: mjwarp.put_model(mj, graph_mode=graph_mode)  # noqa: E731
+    put = {"jax": mjx.put_model, "warp": warp, "warp-forward": warp}
     models_ = {(s, i): put[i](setups[s][0]) for s in scenes for i in impls}
-    for scene, impl, B in [(s, i, b) for s in scenes for b in batches for i in impls]:  # backends side by side
+
+    def _loop_row(scene, impl, B):
         mj, arm, grip = setups[scene]
         m = models_[scene, impl]
         d0 = mjx.make_data(m) if impl == "jax" else mjwarp.make_data(mj, B)  # Warp: capacity for B worlds
@@ -286,9 +288,11 @@ def bench_loop(batches, scenes, substeps, log, policy_steps=1, rounds=3, save=la
 
             return jax.lax.scan(body, (d, s), None, length=substeps)[1]
 
+        phys = sim.physics(m)
+
         def physics_only(d, ctrls):  # the same substeps with those ctrl replayed: same trajectory,
             def body(d_, u):          # so the same constraint-solver work, without the controllers
-                return sim.prepare(m, sim.finish(m, d_.replace(ctrl=u))), None
+                return phys.prepare_stepped(m, phys.finish(m, d_.replace(ctrl=u))), None
 
             return jax.lax.scan(body, d, ctrls)[0]
 
@@ -301,17 +305,21 @@ def bench_loop(batches, scenes, substeps, log, policy_steps=1, rounds=3, save=la
         t1, t0 = _alternate([lambda: f1(d, st, acts), lambda: f0(d, ctrls)], rounds=rounds,
                             calls=policy_steps)
         row = {"section": "loop", "scene": scene, "impl": impl, "batch": B, "substeps": substeps,
-               "states": "home_0.2", **({"graph_mode": graph_mode or "default"} if impl == "warp" else {}),
+               "states": "home_0.2", **({"graph_mode": graph_mode or "default"} if impl != "jax" else {}),
                "compile_s": c1, "compile_physics_only_s": c0,
                "substeps_per_s": B * substeps / t1, "policy_steps_per_s": B / t1,
                "physics_only_substeps_per_s": B * substeps / t0,
                "controller_share": max(0.0, 1.0 - t0 / t1)}
         rows.append(row)
         save()
-        log(f"loop {scene:8s} {impl:4s} B={B:6d}  {row['substeps_per_s'] / 1e3:9.1f} k substeps/s "
+        log(f"loop {scene:8s} {impl:12s} B={B:6d}  {row['substeps_per_s'] / 1e3:9.1f} k substeps/s "
             f"({row['policy_steps_per_s']:9.0f} policy steps/s)  physics only "
             f"{row['physics_only_substeps_per_s'] / 1e3:9.1f} k/s  controller share "
             f"{100 * row['controller_share']:5.1f} %  compile {c1:5.1f} s (physics only {c0:5.1f} s)")
+
+    for scene, impl, B in [(s, i, b) for s in scenes for b in batches for i in impls]:  # backends side by side
+        with mjwarp.step_mode("forward" if impl == "warp-forward" else "split"):  # read while tracing
+            _loop_row(scene, impl, B)
     return rows
 
 
@@ -470,8 +478,9 @@ def main():
     p.add_argument("--robots", nargs="+", default=["panda", "ur5e"], choices=["panda", "ur5e"],
                    help="arms of the controller rows (the UR5e at the largest batch <= 4096 only)")
     p.add_argument("--scenes", nargs="+", default=["arm", "cube"], choices=["arm", "cube"])
-    p.add_argument("--impls", nargs="+", default=["jax"], choices=["jax", "warp"],
-                   help="closed-loop physics backends, side by side in one run (warp: pip install 'mjx_ctrl[warp]')")
+    p.add_argument("--impls", nargs="+", default=["jax"], choices=["jax", "warp", "warp-forward"],
+                   help="closed-loop physics backends, side by side in one run (warp: pip install 'mjx_ctrl[warp]'; "
+                        "warp: MuJoCo Warp's step1 / step2, warp-forward: mjx.forward + mjx.step, mjwarp.step_mode)")
     p.add_argument("--warp-graph-mode", default=None, choices=list(mjwarp.GRAPH_MODES),
                    help="CUDA graph capture of the Warp calls (mjwarp.put_model; default MJX's)")
     p.add_argument("--substeps", type=int, default=25)

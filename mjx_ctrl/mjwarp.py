@@ -2,16 +2,21 @@
 
 MJX 3.17 hands only ``mjx.forward`` and ``mjx.step`` to MuJoCo Warp; the split stages :mod:`mjx_ctrl.sim`
 uses on MJX-JAX (``fwd_position``, ``fwd_velocity``, ``fwd_actuation``, ...) are JAX-only. A controlled
-substep on Warp is therefore::
+substep on Warp is, by :func:`step_mode`::
 
-    forward(d)              # kinematics, M, bias, Jacobians, sensors at qpos / qvel      [Warp]
-    controllers -> ctrl     # the controller code of impl="jax", unchanged                [JAX]
-    step(d)                 # forward again with the new ctrl, constraint solve, integrate [Warp]
+    "split" (default)                                  "forward"
+    controllers -> ctrl   (the controller code of impl="jax", unchanged)
+    step2(d)          actuation, solve, integrate      step(d)      forward again with the new ctrl, integrate
+    step1(d)          position, velocity, sensors      forward(d)   everything at qpos / qvel, solve included
 
-robosuite's order (the controllers read the state the step starts from) with the smooth dynamics computed
-twice per substep. :func:`mjx_ctrl.sim.physics` picks these functions for a Warp model, so ``sim.init``,
-``sim.policy_step`` and ``sim.rollout`` run on either backend. (:mod:`mjx_ctrl.sharding` does not split
-Warp data: its contact buffers hold all worlds in one ``naconmax``-long array.)
+on data prepared by :func:`prepare` (``mjx.forward``: a reset) or by the previous substep
+(:func:`prepare_stepped`).
+robosuite's order (the controllers read the state the step starts from) either way, with the same
+trajectory; ``"split"`` (MuJoCo Warp's own ``step1`` / ``step2``, :mod:`mjx_ctrl.mjwarp_split`) runs the
+smooth dynamics and the constraint solve once per substep, ``"forward"`` twice. :func:`mjx_ctrl.sim.physics`
+picks these functions for a Warp model, so ``sim.init``, ``sim.policy_step`` and ``sim.rollout`` run on
+either backend. (:mod:`mjx_ctrl.sharding` does not split Warp data: its contact buffers hold all worlds in
+one ``naconmax``-long array.)
 
 Limits: gradients do not pass Warp's FFI (differentiate on ``impl="jax"``, :mod:`mjx_ctrl.differentiable`);
 the mass matrix comes back in MuJoCo's compressed row format with a dense Jacobian model, which
@@ -21,6 +26,8 @@ the mass matrix comes back in MuJoCo's compressed row format with a dense Jacobi
 
 from __future__ import annotations
 
+import contextlib
+import warnings
 from typing import Optional
 
 import jax
@@ -28,8 +35,10 @@ import jax.numpy as jnp
 import numpy as np
 from mujoco import mjx
 
-__all__ = ["GRAPH_MODES", "all_worlds_field", "dense_mass_matrix", "installed", "is_warp", "make_data", "prepare",
-           "finish", "put_model", "tree_where"]
+from mjx_ctrl import mjwarp_split
+
+__all__ = ["GRAPH_MODES", "STEP_MODES", "all_worlds_field", "dense_mass_matrix", "installed", "is_warp", "make_data",
+           "prepare", "prepare_stepped", "finish", "put_model", "step_mode", "tree_where"]
 
 
 def installed() -> bool:
@@ -173,11 +182,69 @@ def dense_mass_matrix(m: mjx.Model, M: jnp.ndarray) -> jnp.ndarray:
     return low + jnp.tril(low, -1).T
 
 
+STEP_MODES = ("split", "forward")
+_mode = ["split"]
+_MJ_STAGE_ACC = 3  # mujoco.mjtStage.mjSTAGE_ACC
+
+
+@contextlib.contextmanager
+def step_mode(mode: str):
+    """Within the block, trace Warp substeps as ``mode`` (one of ``STEP_MODES``; module doc): read when a
+    function is traced, so jit a new function (or clear its cache) to switch. Default ``"split"``."""
+    if mode not in STEP_MODES:
+        raise ValueError(f"mode: must be one of {STEP_MODES}, got {mode!r}")
+    old = _mode[0]
+    _mode[0] = mode
+    try:
+        yield
+    finally:
+        _mode[0] = old
+
+
+def _split(m: mjx.Model) -> bool:
+    """Whether to trace the split step for ``m``: the mode says so, MJX's wrappers allow it, and the
+    integrator is one ``step2`` runs (MuJoCo Warp's ``step2`` would run RK4 as Euler: RK4 takes forward)."""
+    if _mode[0] != "split" or int(m.opt.integrator) == int(mjx.IntegratorType.RK4):
+        return False
+    if not mjwarp_split.available():
+        warnings.warn("mjx_ctrl.mjwarp: this mujoco-mjx's Warp wrappers cannot be re-bound to step1/step2; "
+                      "substeps run mjx.forward + mjx.step", RuntimeWarning, stacklevel=3)
+        return False
+    return True
+
+
+def _acc_sensor_mask(m: mjx.Model) -> np.ndarray:
+    """(nsensordata,) bool: the entries of acceleration-stage sensors (force, torque, touch, contact, ...)."""
+    mask = np.zeros(int(m.nsensordata), bool)
+    for adr, dim, stage in zip(np.asarray(m.sensor_adr), np.asarray(m.sensor_dim), np.asarray(m.sensor_needstage)):
+        if int(stage) == _MJ_STAGE_ACC:
+            mask[int(adr) : int(adr) + int(dim)] = True
+    return mask
+
+
 def prepare(m: mjx.Model, d: mjx.Data, sensors: bool = False) -> mjx.Data:
-    """``mjx.forward`` on Warp: everything the controllers read (sensors are always computed)."""
+    """Everything the controllers read at ``d``'s qpos / qvel, for a state written from outside the loop (a
+    reset, a replay): ``mjx.forward``, so every sensor, acceleration stage included, is of this state."""
     return mjx.forward(m, d)
 
 
+def prepare_stepped(m: mjx.Model, d: mjx.Data, sensors: bool = False) -> mjx.Data:
+    """:func:`prepare` for the state :func:`finish` just produced (inside the substep loop).
+
+    ``"split"``: MuJoCo Warp's ``step1``; acceleration-stage sensors (force, torque, touch, contact, ...)
+    keep the values ``step2`` computed before integrating, as after MuJoCo C's ``mj_step`` and on MJX-JAX
+    (Warp's ``step1`` zeroes them): they lag the position sensors by one substep. ``"forward"``:
+    ``mjx.forward``, acceleration sensors recomputed at the new state with the last ``ctrl``."""
+    if not _split(m):
+        return mjx.forward(m, d)
+    out = mjwarp_split.step1(m, d)
+    mask = _acc_sensor_mask(m)
+    if mask.any():
+        out = out.replace(sensordata=jnp.where(mask, d.sensordata, out.sensordata))
+    return out
+
+
 def finish(m: mjx.Model, d: mjx.Data, sensors: bool = False) -> mjx.Data:
-    """``mjx.step`` on Warp from ``d`` with its ``ctrl``: the next ``qpos`` / ``qvel`` (not prepared)."""
-    return mjx.step(m, d)
+    """The step from a prepared ``d`` with its ``ctrl`` to the next ``qpos`` / ``qvel`` (not prepared):
+    MuJoCo Warp's ``step2`` (``"split"``) or ``mjx.step`` (``"forward"``)."""
+    return mjwarp_split.step2(m, d) if _split(m) else mjx.step(m, d)

@@ -14,8 +14,9 @@ Each substep then computes torques from it, runs the rest of the step, and prepa
 so the smooth dynamics run exactly once per substep (``mjx.forward`` + ``mjx.step`` would run twice).
 
 The two halves of a substep come from the model's MJX implementation (:func:`physics`): MJX-JAX's split
-stages above, or MJX-Warp's ``mjx.forward`` / ``mjx.step`` (:mod:`mjx_ctrl.mjwarp`: the smooth dynamics
-twice per substep, as MJX 3.17 offers no split step on Warp). Everything below is the same for both.
+stages above, or on MJX-Warp MuJoCo Warp's own ``step1`` / ``step2`` (:mod:`mjx_ctrl.mjwarp`; MJX 3.17
+exposes only ``mjx.forward`` / ``mjx.step`` there, which ``mjwarp.step_mode("forward")`` uses instead).
+Everything below is the same for both.
 
 A :class:`Stack` is the tuple of controllers acting in one world (an arm, its gripper, a second arm, ...);
 its action is their actions concatenated in order (robosuite's composite layout: arm, then gripper).
@@ -91,6 +92,7 @@ class Physics(NamedTuple):
 
     prepare: Callable  # everything the controllers read, at d's qpos / qvel
     finish: Callable  # the step from d with its ctrl to the next qpos / qvel (not prepared)
+    prepare_stepped: Callable  # prepare for the state finish just produced (may reuse what finish computed)
 
 
 def physics(m: mjx.Model) -> Physics:
@@ -148,8 +150,8 @@ def _finish_jax(m: mjx.Model, d: mjx.Data, sensors: bool = False) -> mjx.Data:
     raise ValueError("integrator: the controlled loop supports Euler and implicitfast (RK4 re-runs forward)")
 
 
-JAX_PHYSICS = Physics(_prepare_jax, _finish_jax)
-WARP_PHYSICS = Physics(mjwarp.prepare, mjwarp.finish)
+JAX_PHYSICS = Physics(_prepare_jax, _finish_jax, _prepare_jax)
+WARP_PHYSICS = Physics(mjwarp.prepare, mjwarp.finish, mjwarp.prepare_stepped)
 
 
 def init(m: mjx.Model, d: mjx.Data, stack: Stack, sensors: bool = False) -> tuple[mjx.Data, tuple]:
@@ -172,8 +174,8 @@ def apply_torques(m: mjx.Model, d: mjx.Data, stack: Stack, states: tuple) -> tup
 def substep(m: mjx.Model, d: mjx.Data, stack: Stack, states: tuple, sensors: bool = False):
     """One physics substep of a prepared ``d``: torques -> ctrl -> step -> prepare."""
     d, states = apply_torques(m, d, stack, states)
-    d = finish(m, d, sensors)
-    return prepare(m, d, sensors), states
+    p = physics(m)
+    return p.prepare_stepped(m, p.finish(m, d, sensors), sensors), states
 
 
 def set_goals(m: mjx.Model, d: mjx.Data, stack: Stack, states: tuple, action: jnp.ndarray) -> tuple:

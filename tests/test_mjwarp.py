@@ -127,6 +127,46 @@ def test_closed_loop_on_warp_follows_jax(scene, T, S, ee_tol, q_tol):
     assert np.abs(qw - qj).max() <= q_tol
 
 
+@needs_warp
+def test_split_step_follows_forward_then_step():
+    """The default Warp substep (MuJoCo Warp's step1 / step2, smooth dynamics and solve once) and
+    ``mjwarp.step_mode("forward")`` (mjx.forward + mjx.step, twice) give the same closed loop: Panda + table
+    + cube, 4 worlds, 4 policy steps of 5 substeps, qpos and ctrl equal (measured: identical). Inside the
+    loop the wrist F/T sensor (acceleration stage) carries step2's reading through step1, which zeroes it."""
+    mj = models.panda_cube()
+    arm, grip = models.panda_arms(mj)
+    stack = sim.Stack.of(mjx_ctrl.make("OSC_POSE", arm), mjx_ctrl.make("GRIP", grip))
+    m, d0 = mjwarp.put_model(mj), mjwarp.make_data(mj, 4)
+    rng = np.random.default_rng(1)
+    q0 = np.tile(mj.key_qpos[mj.key(models.SCENE_KEYFRAME).id], (4, 1))
+    q0[:, :7] = np.asarray(models.PANDA_INIT_QPOS) + rng.normal(0, 0.2, (4, 7))
+    acts = jnp.asarray(rng.uniform(-1, 1, (4, 4, 7)), jnp.float32)
+
+    def one(q, a):
+        d, st = sim.init(m, d0.replace(qpos=q), stack)
+        d, st, tr = sim.rollout(m, d, stack, st, a, 5, observe=lambda m_, d_: (d_.qpos, d_.ctrl, d_.sensordata))
+        d, _ = sim.apply_torques(m, d, stack, st)
+        stepped = mjwarp.finish(m, d)
+        return tr, stepped.sensordata, mjwarp.prepare_stepped(m, stepped).sensordata
+
+    out = {}
+    for mode in mjwarp.STEP_MODES:
+        with mjwarp.step_mode(mode):
+            out[mode] = jax.tree.map(np.asarray, jax.jit(jax.vmap(one))(jnp.asarray(q0, jnp.float32), acts))
+    (qs, cs, ss), after2, prepared = out["split"]
+    (qf, cf, sf), _, _ = out["forward"]
+    assert np.abs(qs[:, -1] - qs[:, 0]).max() > 1e-3  # the arms moved
+    np.testing.assert_array_equal(qs, qf)
+    np.testing.assert_array_equal(cs, cf)
+    np.testing.assert_array_equal(prepared, after2)  # step1 keeps step2's F/T reading
+    assert np.linalg.norm(ss[..., :3], axis=-1).min() > 1.0  # it holds the gripper's weight (5.1 N at rest)
+    # forward's re-reading at the new state differs by one substep's motion (more where a contact starts)
+    assert np.median(np.abs(ss - sf)) < 0.1, np.median(np.abs(ss - sf))
+    with pytest.raises(ValueError, match="mode"):
+        with mjwarp.step_mode("twice"):
+            pass
+
+
 def test_without_warp_the_error_names_the_extra(monkeypatch):
     monkeypatch.setattr(mjwarp, "installed", lambda: False)
     with pytest.raises(ModuleNotFoundError, match=r"mjx_ctrl\[warp\]"):
