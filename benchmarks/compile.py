@@ -11,6 +11,8 @@ over ``--steps`` policy steps (a scan of scans, as in training), Panda arm or ar
 * ``trace``: Python tracing to a jaxpr (s); ``lower``: tracing + lowering to StableHLO (s);
 * ``compile``: XLA's optimisation + code generation (s); ``cold`` = lower + compile, what a user waits for
   before the first policy step runs;
+* ``reset``: the cold reset program before it (``jit(vmap(sim.init))``: trace, compile, run, s), which the
+  step's tracing may reuse (``sim``'s physics is traced once per model); ``reset + step``: the two together;
 * ``run``: the best of ``--calls`` calls of the compiled step (ms), and the largest ``|qpos|`` difference
   of its result from the first setting's (the settings must compute the same trajectory).
 
@@ -58,8 +60,11 @@ B = cfg["batch"]
 q, qd = states.for_robot("panda", cfg["distribution"], B, 0)
 qpos = np.tile(mj.qpos0, (B, 1)); qpos[:, list(arm.qpos_idx)] = q
 qvel = np.zeros((B, mj.nv)); qvel[:, list(arm.dof_idx)] = qd
+t_init = time.perf_counter()
 d, st = jax.jit(jax.vmap(lambda a, b: sim.init(m, d0.replace(qpos=a, qvel=b), stack)))(
     jnp.asarray(qpos, dt), jnp.asarray(qvel, dt))
+jax.block_until_ready(d)
+t_init = time.perf_counter() - t_init
 T = cfg["steps"]
 shape = (B, T, stack.action_dim) if cfg["program"] == "rollout" else (B, stack.action_dim)
 acts = jnp.asarray(np.random.default_rng(1).uniform(-1, 1, shape), dt)
@@ -77,7 +82,7 @@ for _ in range(cfg["calls"]):
     t = time.perf_counter(); jax.block_until_ready(c(d, st, acts)); runs.append(time.perf_counter() - t)
 np.save(cfg["qpos_out"], np.asarray(out[0].qpos))
 print("RESULT " + json.dumps({"trace_s": t1 - t0, "lower_s": t2 - t0, "compile_s": t3 - t2,
-      "cold_s": t3 - t0, "first_call_s": t4 - t3, "run_ms": 1e3 * min(runs), "setup_s": t0 - t_start,
+      "cold_s": t3 - t0, "first_call_s": t4 - t3, "reset_s": t_init, "total_s": t_init + t3 - t0, "run_ms": 1e3 * min(runs), "setup_s": t0 - t_start,
       "xla_flags": __import__("os").environ.get("XLA_FLAGS", ""), "jax": jax.__version__,
       "device": str(jax.devices()[0].device_kind)}))
 """
@@ -159,7 +164,7 @@ def main(argv=None):
                         res["qpos_max_abs_diff"] = float(np.max(np.abs(q - ref)))
                         print(f"{scene:4s} {dtype} B={B:5d} {name:22s} round {r}: trace {res['trace_s']:5.1f} "
                               f"lower {res['lower_s']:5.1f} compile {res['compile_s']:5.1f} "
-                              f"cold {res['cold_s']:5.1f} s  run {res['run_ms']:8.1f} ms  "
+                              f"cold {res['cold_s']:5.1f} s (+ reset {res['reset_s']:4.1f})  run {res['run_ms']:8.1f} ms  "
                               f"|dqpos| {res['qpos_max_abs_diff']:.1e}", flush=True)
                         b = best.setdefault(name, {"rounds": []})
                         b["rounds"].append(res)
@@ -170,13 +175,14 @@ def main(argv=None):
                                  "program": a.program, "steps": a.steps if a.program == "rollout" else 1,
                                  "xla_flags": rs[0]["xla_flags"], "jax": rs[0]["jax"],
                                  **{k: min(x[k] for x in rs) for k in
-                                    ("trace_s", "lower_s", "compile_s", "cold_s", "run_ms")},
+                                    ("trace_s", "lower_s", "compile_s", "cold_s", "reset_s", "total_s", "run_ms")},
                                  "qpos_max_abs_diff": max(x["qpos_max_abs_diff"] for x in rs), "rounds": rs})
-    print("\n| scene | dtype | B | setting | jax | lower s | compile s | cold s | run ms |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("\n| scene | dtype | B | setting | jax | lower s | compile s | cold s | reset s | reset + step s | run ms |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(f"| {r['scene']} | {r['dtype']} | {r['batch']} | {r['setting']} | {r['jax']} | {r['lower_s']:.1f} | "
-              f"{r['compile_s']:.1f} | {r['cold_s']:.1f} | {r['run_ms']:.1f} |")
+              f"{r['compile_s']:.1f} | {r['cold_s']:.1f} | {r['reset_s']:.1f} | {r['total_s']:.1f} | "
+              f"{r['run_ms']:.1f} |")
     if a.json:
         with open(a.json, "w") as fh:
             json.dump({"machine": platform.processor() or platform.machine(), "cpus": os.cpu_count(),

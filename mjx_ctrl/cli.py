@@ -23,6 +23,7 @@ def _demo(args) -> int:
     _compile_cache(args)
     import jax
     import jax.numpy as jnp
+    import mujoco
     import numpy as np
     from mujoco import mjx
 
@@ -40,11 +41,13 @@ def _demo(args) -> int:
     n_sub = sim.substeps_per_policy_step(mj, 20.0)
 
     d0 = mjx.make_data(m)
-    q_home = jnp.asarray(models.PANDA_INIT_QPOS, d0.qpos.dtype)
-    d0 = sim.prepare(m, d0.replace(qpos=d0.qpos.at[:7].set(q_home).at[7:9].set(
-        jnp.asarray(models.PANDA_GRIPPER_INIT_QPOS, d0.qpos.dtype))))
-    home_pos = d0.site_xpos[arm.site_id]
-    home_rot = d0.site_xmat[arm.site_id].reshape(3, 3)
+    q_home = np.concatenate([models.PANDA_INIT_QPOS, models.PANDA_GRIPPER_INIT_QPOS])
+    d0 = d0.replace(qpos=d0.qpos.at[:9].set(jnp.asarray(q_home, d0.qpos.dtype)))  # sim.init prepares it
+    mjd = mujoco.MjData(mj)  # the home pose from MuJoCo's kinematics: no MJX program to compile for it
+    mjd.qpos[:9] = q_home
+    mujoco.mj_kinematics(mj, mjd)
+    home_pos = jnp.asarray(mjd.site_xpos[arm.site_id], d0.qpos.dtype)
+    home_rot = jnp.asarray(mjd.site_xmat[arm.site_id].reshape(3, 3), d0.qpos.dtype)
 
     key = jax.random.PRNGKey(args.seed)
     k1, k2 = jax.random.split(key)

@@ -105,8 +105,11 @@ def batched(fn: Callable, msh: Mesh, field: str = "batch", replicated: Sequence[
 
     def compiled(n_args: int):
         if n_args not in cache:
-            specs = tuple(PartitionSpec() if i in replicated else PartitionSpec(AXIS) for i in range(n_args))
-            cache[n_args] = jax.jit(_shard_map(fn, msh, specs))
+            if msh.size == 1:  # one device: the plain jit (shard_map's tracing costs ~1 s per policy step)
+                cache[n_args] = jax.jit(fn)
+            else:
+                specs = tuple(PartitionSpec() if i in replicated else PartitionSpec(AXIS) for i in range(n_args))
+                cache[n_args] = jax.jit(_shard_map(fn, msh, specs))
         return cache[n_args]
 
     def call(*args):

@@ -258,3 +258,21 @@ def test_policy_step_equals_the_step_by_step_loop(panda):
     np.testing.assert_allclose(d_scan.qpos, d_ref.qpos, atol=2e-5)
     np.testing.assert_allclose(d_scan.qvel, d_ref.qvel, atol=2e-3)
     np.testing.assert_allclose(s_scan[1].current, s_ref[1].current)
+
+
+def test_physics_is_traced_once_per_model(panda):
+    """sim's physics halves are jitted functions of (m, d): a reset, a policy step and a rollout of the same
+    model share one trace of MJX (the compile time of every program after the first)."""
+    mj, arm, grip = panda
+    m = mjx.put_model(mj)
+    stack = sim.Stack.of(mjx_ctrl.make("OSC_POSE", arm), mjx_ctrl.make("GRIP", grip))
+    d0 = mjx.make_data(m)
+    prep, fin = sim.JAX_PHYSICS.prepare, sim.JAX_PHYSICS.finish
+    d, s = jax.eval_shape(jax.jit(jax.vmap(lambda _: sim.init(m, d0, stack))), jnp.arange(3))
+    n_prep = prep._cache_size()
+    acts = jax.ShapeDtypeStruct((3, 4, stack.action_dim), d.qpos.dtype)
+    jax.eval_shape(jax.jit(jax.vmap(lambda d, s, a: sim.policy_step(m, d, stack, s, a[0], 2))), d, s, acts)
+    n_fin = fin._cache_size()
+    jax.eval_shape(jax.jit(jax.vmap(lambda d, s, a: sim.rollout(m, d, stack, s, a, 3)[:2])), d, s, acts)
+    assert prep._cache_size() == n_prep  # the step's and the rollout's prepare reused the reset's trace
+    assert fin._cache_size() == n_fin  # the rollout reused the step's finish
