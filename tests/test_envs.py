@@ -411,3 +411,21 @@ def test_render_rollout_draws_the_cube(tmp_path):
     frames, red, out = render_rollout_frames(tmp_path / "r.gif", "pick_cube")
     assert frames == 3
     assert red >= 4, out
+
+
+def test_render_rollout_without_a_display_says_how(monkeypatch):
+    """Linux, no display, MuJoCo's default (GLFW) backend: one clear line, no attempt (GLFW would print its
+    errors); with MUJOCO_GL chosen, no such refusal."""
+    from mjx_ctrl.training import rendering
+
+    monkeypatch.setattr(rendering.sys, "platform", "linux")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.delenv("MUJOCO_GL", raising=False)
+    path, note = rendering.render_rollout(None, None, None, 3, "unused.gif")
+    assert path is None and "MUJOCO_GL=egl" in note and "no display" in note
+    monkeypatch.setenv("MUJOCO_GL", "egl")
+    assert rendering._headless_without_backend() is None
+    monkeypatch.delenv("MUJOCO_GL")
+    monkeypatch.setenv("DISPLAY", ":0")
+    assert rendering._headless_without_backend() is None

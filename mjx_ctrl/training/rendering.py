@@ -3,6 +3,8 @@ headless GPU machine)."""
 
 from __future__ import annotations
 
+import os
+import sys
 from typing import Optional, Tuple
 
 import jax
@@ -22,12 +24,25 @@ def _overlay(scene, geom_type, size, pos, mat, rgba) -> None:
         scene.ngeom += 1
 
 
+def _headless_without_backend() -> Optional[str]:
+    """Why rendering cannot work here, or None: on Linux without a display, MuJoCo's default GL backend
+    (GLFW, ``MUJOCO_GL`` unset) has no context to create (it would print GLFW errors and fail)."""
+    gl = os.environ.get("MUJOCO_GL", "").strip().lower()
+    if sys.platform.startswith("linux") and gl in ("", "glfw", "enable", "enabled", "on", "true", "1") and not (
+            os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        return "no rollout video: no display here; run with MUJOCO_GL=egl (GPU or Mesa EGL) or osmesa to render"
+    return None
+
+
 def render_rollout(env, make_policy, params, episode_length: int, path: str, width: int = 480, height: int = 360,
                    seed: int = 0) -> Tuple[Optional[str], str]:
     """One deterministic episode rendered with ``mujoco.Renderer`` to a GIF (PIL).
 
     Returns ``(path or None, message)``; never raises (no OpenGL context -> ``(None, reason)``).
     """
+    headless = _headless_without_backend()
+    if headless:
+        return None, headless
     try:
         import mujoco
         from PIL import Image
