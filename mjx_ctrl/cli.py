@@ -23,12 +23,12 @@ def _demo(args) -> int:
     _compile_cache(args)
     import jax
     import jax.numpy as jnp
-    import mujoco
     import numpy as np
     from mujoco import mjx
 
     import mjx_ctrl
     from mjx_ctrl import models, progress, rotations, sharding, sim
+    from mjx_ctrl.envs import robots
 
     if args.x64:
         jax.config.update("jax_enable_x64", True)
@@ -41,13 +41,10 @@ def _demo(args) -> int:
     n_sub = sim.substeps_per_policy_step(mj, 20.0)
 
     d0 = mjx.make_data(m)
-    q_home = np.concatenate([models.PANDA_INIT_QPOS, models.PANDA_GRIPPER_INIT_QPOS])
-    d0 = d0.replace(qpos=d0.qpos.at[:9].set(jnp.asarray(q_home, d0.qpos.dtype)))  # sim.init prepares it
-    mjd = mujoco.MjData(mj)  # the home pose from MuJoCo's kinematics: no MJX program to compile for it
-    mjd.qpos[:9] = q_home
-    mujoco.mj_kinematics(mj, mjd)
-    home_pos = jnp.asarray(mjd.site_xpos[arm.site_id], d0.qpos.dtype)
-    home_rot = jnp.asarray(mjd.site_xmat[arm.site_id].reshape(3, 3), d0.qpos.dtype)
+    q_home = robots.home_qpos(mj, robots.PANDA)
+    d0 = d0.replace(qpos=jnp.asarray(q_home, d0.qpos.dtype))  # sim.init prepares it
+    # the home pose from MuJoCo's kinematics: no MJX program to compile for it
+    home_pos, home_rot = (jnp.asarray(x, d0.qpos.dtype) for x in robots.site_pose_at(mj, q_home, models.PANDA_SITE))
 
     key = jax.random.PRNGKey(args.seed)
     k1, k2 = jax.random.split(key)
