@@ -15,8 +15,8 @@ robosuite's order (the controllers read the state the step starts from) either w
 trajectory; ``"split"`` (MuJoCo Warp's own ``step1`` / ``step2``, :mod:`mjx_ctrl.mjwarp_split`) runs the
 smooth dynamics and the constraint solve once per substep, ``"forward"`` twice. :func:`mjx_ctrl.sim.physics`
 picks these functions for a Warp model, so ``sim.init``, ``sim.policy_step`` and ``sim.rollout`` run on
-either backend. (:mod:`mjx_ctrl.sharding` does not split Warp data: its contact buffers hold all worlds in
-one ``naconmax``-long array.)
+either backend. (:mod:`mjx_ctrl.sharding` gives each device contact buffers of its own: make the data for
+one device's worlds.)
 
 Limits: gradients do not pass Warp's FFI (differentiate on ``impl="jax"``, :mod:`mjx_ctrl.differentiable`);
 the mass matrix comes back in MuJoCo's compressed row format with a dense Jacobian model, which

@@ -15,10 +15,18 @@ communication inside a step). With one device everything runs as before. ::
 ``B`` must be divisible by the number of devices. The model ``m`` is shared by all worlds (replicated).
 Inputs are placed with :func:`shard` before the call (a no-op when they already are); outputs come back
 sharded the same way, so consecutive calls stay on their devices.
+
+MJX-Warp data (``impl="warp"``) holds its contacts for all of its worlds in shared buffers (``naconmax``
+long, a contact count ``nacon`` of shape (1,): :func:`mjx_ctrl.mjwarp.all_worlds_field`), which no world
+axis can split. Over N devices each device therefore gets buffers of its own: make the data for one
+device's worlds (``mjwarp.make_data(mj, worlds=B // N)``); that template's shared buffers go whole to
+every device on the first call, each device's come back stacked along their leading axis (``nacon`` then
+has shape (N,)), and later calls hand each device its own block again.
 """
 
 from __future__ import annotations
 
+import functools
 import inspect
 from typing import Any, Callable, Optional, Sequence
 
@@ -26,7 +34,7 @@ import jax
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-from mjx_ctrl import sim
+from mjx_ctrl import mjwarp, sim
 
 AXIS = "batch"
 __all__ = ["AXIS", "batch_size", "batched", "mesh", "policy_step", "replicate", "rollout", "shard", "size"]
@@ -48,9 +56,13 @@ def size(msh: Mesh) -> int:
 
 
 def batch_size(tree: Any, field: str = "batch") -> int:
-    """The common leading-axis size ``B`` of every array leaf of ``tree``; ValueError if they differ."""
+    """The common leading-axis size ``B`` of every array leaf of ``tree`` (MJX-Warp's shared buffers
+    excepted); ValueError if they differ."""
     sizes = set()
-    for path, leaf in jax.tree_util.tree_leaves_with_path(tree):
+    paths, treedef = jax.tree_util.tree_flatten_with_path(tree)
+    for (path, leaf), shared in zip(paths, _warp_leaves(treedef)[0]):
+        if shared:
+            continue
         shape = np.shape(leaf)
         if not shape:
             raise ValueError(f"{field}: leaf {jax.tree_util.keystr(path)} is a scalar, it has no batch axis")
@@ -70,10 +82,51 @@ def _check_divisible(tree: Any, msh: Mesh, field: str) -> int:
     return b
 
 
+@functools.lru_cache(maxsize=256)
+def _warp_leaves(treedef) -> tuple[tuple[bool, ...], tuple[int, ...]]:
+    """For a tree structure: which leaves are MJX-Warp's shared buffers, and the indices of its ``nacon`` leaves."""
+    paths = [p for p, _ in jax.tree_util.tree_flatten_with_path(jax.tree_util.tree_unflatten(
+        treedef, [0] * treedef.num_leaves))[0]]
+    shared = tuple(mjwarp.all_worlds_field(p) for p in paths)
+    nacon = tuple(i for i, p in enumerate(paths) if shared[i] and _name(p[-1]) == "nacon")
+    return shared, nacon
+
+
+def _specs(tree: Any, msh: Mesh, field: str) -> Any:
+    """The ``PartitionSpec`` of every leaf of ``tree``: its leading axis split over the mesh, except MJX-Warp's
+    shared buffers of a one-device template (whole to every device; module doc)."""
+    n = size(msh)
+    leaves, treedef = jax.tree_util.tree_flatten(tree)
+    shared, nacon = _warp_leaves(treedef)
+    counts = {np.shape(leaves[i])[0] for i in nacon}
+    if counts - {1, n} or len(counts) > 1:
+        raise ValueError(f"{field}: MJX-Warp contact counts (nacon) of leading sizes {sorted(counts)}: expected "
+                         f"the data of one device (1) or of the {n} devices of the mesh ({n}), not a mix")
+    template = counts == {1} and n > 1
+    if template:
+        live = sum(int(np.asarray(leaves[i]).sum()) for i in nacon)
+        if live:
+            raise ValueError(f"{field}: MJX-Warp data of one device holding {live} contacts of its worlds cannot be "
+                             f"split over {n} devices; prepare it on the mesh from the start (sim.init through "
+                             f"sharding.batched, with mjwarp.make_data(mj, worlds=B // {n}))")
+    specs = [PartitionSpec() if template and w else PartitionSpec(AXIS) for w in shared]
+    return jax.tree_util.tree_unflatten(treedef, specs)
+
+
+def _name(key) -> str:
+    return str(getattr(key, "name", getattr(key, "key", "")))
+
+
+def _is_spec(x) -> bool:
+    return isinstance(x, PartitionSpec)
+
+
 def shard(tree: Any, msh: Mesh, field: str = "batch") -> Any:
-    """``tree`` with the leading (B,) axis of every leaf split over the mesh (B/N rows per device)."""
+    """``tree`` with the leading (B,) axis of every leaf split over the mesh (B/N rows per device); MJX-Warp's
+    shared buffers as the module doc says."""
     _check_divisible(tree, msh, field)
-    return jax.device_put(tree, NamedSharding(msh, PartitionSpec(AXIS)))
+    specs = _specs(tree, msh, field)
+    return jax.device_put(tree, jax.tree_util.tree_map(lambda s: NamedSharding(msh, s), specs, is_leaf=_is_spec))
 
 
 def replicate(tree: Any, msh: Mesh) -> Any:
@@ -103,20 +156,24 @@ def batched(fn: Callable, msh: Mesh, field: str = "batch", replicated: Sequence[
     replicated = frozenset(int(i) for i in replicated)
     cache: dict = {}
 
-    def compiled(n_args: int):
-        if n_args not in cache:
+    def compiled(n_args: int, specs: Optional[tuple] = None):
+        if specs is None:
+            specs = tuple(PartitionSpec() if i in replicated else PartitionSpec(AXIS) for i in range(n_args))
+        flat, treedef = jax.tree_util.tree_flatten(specs, is_leaf=_is_spec)
+        key = (n_args, treedef, tuple(flat))
+        if key not in cache:
             if msh.size == 1:  # one device: the plain jit (shard_map's tracing costs ~1 s per policy step)
-                cache[n_args] = jax.jit(fn)
+                cache[key] = jax.jit(fn)
             else:
-                specs = tuple(PartitionSpec() if i in replicated else PartitionSpec(AXIS) for i in range(n_args))
-                cache[n_args] = jax.jit(_shard_map(fn, msh, specs))
-        return cache[n_args]
+                cache[key] = jax.jit(_shard_map(fn, msh, specs))
+        return cache[key]
 
     def call(*args):
         split = shard(tuple(a for i, a in enumerate(args) if i not in replicated), msh, field)
         it = iter(split)
         placed = [replicate(a, msh) if i in replicated else next(it) for i, a in enumerate(args)]
-        return compiled(len(args))(*placed)
+        specs = tuple(PartitionSpec() if i in replicated else _specs(a, msh, field) for i, a in enumerate(placed))
+        return compiled(len(args), specs)(*placed)
 
     call.jitted = compiled
     return call

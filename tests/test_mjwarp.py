@@ -5,6 +5,12 @@ here, float32, small batches; Warp compiles its kernels once per machine (~1 min
 cached on disk by Warp). Without warp-lang (``pip install 'mjx_ctrl[warp]'``) only the mass-matrix test runs.
 """
 
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -16,6 +22,7 @@ import mjx_ctrl
 from mjx_ctrl import mjwarp, models, sim, states
 from conftest import precision, render_rollout_frames
 
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 needs_warp = pytest.mark.skipif(not mjwarp.installed(), reason="warp-lang not installed: pip install 'mjx_ctrl[warp]'")
 B = 8
 # torques of both backends: |Δτ| <= TAU_TOL (1 + |τ|) per joint (float32; the two compute M, bias and the
@@ -322,3 +329,76 @@ def test_render_rollout_on_warp(tmp_path):
     frames, red, out = render_rollout_frames(tmp_path / "r.gif", "reach", timeout=900, impl="warp", worlds=1,
                                              substeps=2)
     assert frames == 3 and red >= 4, out[-2000:]
+
+
+def _sharded_check() -> dict:  # runs in a subprocess with 2 forced host devices (test below)
+    from mjx_ctrl import sharding
+
+    B, T, S = 4, 3, 3
+    mj = models.panda_cube()
+    arm, grip = models.panda_arms(mj)
+    stack = sim.Stack.of(mjx_ctrl.make("OSC_POSE", arm), mjx_ctrl.make("GRIP", grip))
+    m = mjwarp.put_model(mj)
+    rng = np.random.default_rng(0)
+    q0 = np.tile(mj.key_qpos[mj.key(models.SCENE_KEYFRAME).id], (B, 1))
+    q0[:, :7] = np.asarray(models.PANDA_INIT_QPOS) + rng.normal(0, 0.2, (B, 7))
+    q0 = jnp.asarray(q0, jnp.float32)
+    acts = jnp.asarray(rng.uniform(-1, 1, (B, T, stack.action_dim)), jnp.float32)
+    out = {"devices": jax.local_device_count()}
+
+    d_all = mjwarp.make_data(mj, worlds=B)  # one device, all B worlds: the reference
+    d, st = jax.jit(jax.vmap(lambda q: sim.init(m, d_all.replace(qpos=q), stack)))(q0)
+    step1 = jax.jit(jax.vmap(lambda d_, s_, a_: sim.policy_step(m, d_, stack, s_, a_, S)))
+    ref = [d.qpos]
+    for t in range(T):
+        d, st = step1(d, st, acts[:, t])
+        ref.append(d.qpos)
+    live = (d, st)  # prepared on one device, with the cube's contacts of all B worlds in its buffers
+    out["ref_nacon"] = np.asarray(d._impl.nacon).tolist()
+
+    msh = sharding.mesh()
+    d_dev = mjwarp.make_data(mj, worlds=B // 2)  # one device's worlds
+    init = sharding.batched(jax.vmap(lambda q: sim.init(m, d_dev.replace(qpos=q), stack)), msh)
+    d2, st2 = init(q0)
+    step = sharding.policy_step(m, stack, msh, substeps=S)
+    got = [d2.qpos]
+    for t in range(T):
+        d2, st2 = step(d2, st2, acts[:, t])
+        got.append(d2.qpos)
+    out["nacon"] = np.asarray(d2._impl.nacon).tolist()
+    out["contact_rows"] = [s.data.shape[0] for s in d2._impl.contact__pos.addressable_shards]
+    out["qpos_gap"] = max(float(jnp.max(jnp.abs(r - g))) for r, g in zip(ref, got))
+    out["qpos_moved"] = float(jnp.max(jnp.abs(ref[-1] - ref[0])))
+    d3, _, _ = sharding.rollout(m, stack, msh, substeps=S)(*init(q0), acts)
+    out["rollout_gap"] = float(jnp.max(jnp.abs(d3.qpos - got[-1])))
+    try:
+        step(*live, acts[:, 0])
+        out["live_error"] = None
+    except ValueError as e:
+        out["live_error"] = str(e)
+    return out
+
+
+@needs_warp
+def test_sharded_loop_on_warp_equals_one_device():
+    """``sharding.policy_step`` / ``rollout`` of MJX-Warp data over 2 host devices (the Panda + table + cube,
+    4 worlds, 3 x 3 substeps from the keyframe with the cube in contact) give one device's trajectory: each
+    device holds the shared contact buffers of its own 2 worlds (``nacon`` (2,), half of them each). Data
+    prepared on one device with live contacts is refused naming them."""
+    code = textwrap.dedent("""
+        import json, sys
+        sys.path.insert(0, "tests")
+        from tests.test_mjwarp import _sharded_check
+        print("RESULT " + json.dumps(_sharded_check()))
+    """)
+    env = dict(os.environ, JAX_PLATFORMS="cpu",
+               XLA_FLAGS=(os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=2").strip())
+    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    lines = [x for x in r.stdout.splitlines() if x.startswith("RESULT ")]
+    assert r.returncode == 0 and lines, r.stdout[-2000:] + r.stderr[-3000:]
+    out = json.loads(lines[-1][len("RESULT "):])
+    assert out["devices"] == 2
+    assert out["qpos_moved"] > 1e-3 and out["qpos_gap"] <= 1e-5 and out["rollout_gap"] <= 1e-6, out
+    assert len(out["nacon"]) == 2 and min(out["nacon"]) > 0 and sum(out["nacon"]) == sum(out["ref_nacon"]), out
+    assert out["contact_rows"] == [2 * 32, 2 * 32]  # 32 contacts per world (make_data's default for this scene)
+    assert out["live_error"] and "contacts" in out["live_error"] and "make_data" in out["live_error"], out
