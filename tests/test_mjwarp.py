@@ -376,6 +376,18 @@ def _sharded_check() -> dict:  # runs in a subprocess with 2 forced host devices
         out["live_error"] = None
     except ValueError as e:
         out["live_error"] = str(e)
+
+    # a tiny PPO run on Warp over both devices (Brax's pmap path; its evals through sharding.batched)
+    from mjx_ctrl import train
+
+    cfg = train.build_config("reach_tiny", num_envs=8, num_timesteps=2000, num_evals=2, devices=2, impl="warp",
+                             env_overrides={"substeps": 2},
+                             ppo_overrides={"batch_size": 8, "num_minibatches": 2, "num_eval_envs": 8})
+    cfg["episode_length"] = 20
+    res = train.train(config=cfg, progress=None, video=False)
+    out["ppo"] = {"worlds": cfg["env"]["worlds"], "devices": res.devices,
+                  "steps": [h["step"] for h in res.history],
+                  "finite": all(np.isfinite(v) for h in res.history for v in h.values())}
     return out
 
 
@@ -384,7 +396,8 @@ def test_sharded_loop_on_warp_equals_one_device():
     """``sharding.policy_step`` / ``rollout`` of MJX-Warp data over 2 host devices (the Panda + table + cube,
     4 worlds, 3 x 3 substeps from the keyframe with the cube in contact) give one device's trajectory: each
     device holds the shared contact buffers of its own 2 worlds (``nacon`` (2,), half of them each). Data
-    prepared on one device with live contacts is refused naming them."""
+    prepared on one device with live contacts is refused naming them. A tiny PPO run on Warp over both
+    devices trains (finite losses and evals)."""
     code = textwrap.dedent("""
         import json, sys
         sys.path.insert(0, "tests")
@@ -402,3 +415,6 @@ def test_sharded_loop_on_warp_equals_one_device():
     assert len(out["nacon"]) == 2 and min(out["nacon"]) > 0 and sum(out["nacon"]) == sum(out["ref_nacon"]), out
     assert out["contact_rows"] == [2 * 32, 2 * 32]  # 32 contacts per world (make_data's default for this scene)
     assert out["live_error"] and "contacts" in out["live_error"] and "make_data" in out["live_error"], out
+    ppo = out["ppo"]
+    assert len(set(ppo["devices"])) == 2 and ppo["worlds"] == 4, ppo  # each device steps its 4 of the 8 envs
+    assert ppo["steps"][0] == 0 and ppo["steps"][-1] >= 2000 and ppo["finite"], ppo
