@@ -255,13 +255,15 @@ def _float32_by_default():
 # -- how `pytest -n 2 --dist loadgroup` shares the suite between workers -----------------------------------
 # A file is one unit (its tests share module fixtures and jitted helpers), except the tests below, which
 # share nothing with their file and each take minutes: every notebook, the subprocess PPO and render runs,
-# the two rollout-gradient compiles. Units run heaviest first (longest-processing-time scheduling; with
-# ``--no-loadscope-reorder`` xdist keeps this order), by the seconds each took in a suite run on the 2-core
-# CPU (jax 0.6.2; unknown units count 10 s). Only the order changes, never what runs.
+# the two rollout-gradient compiles, the sharded Warp subprocess. Units run heaviest first
+# (longest-processing-time scheduling; with ``--no-loadscope-reorder`` xdist keeps this order), by the
+# seconds each took in a suite run on the 2-core CPU (jax 0.6.2; unknown units count 10 s). Only the order
+# changes, never what runs.
 OWN_UNIT = ("test_notebooks.py::test_notebook_runs", "test_envs.py::test_tiny_ppo_reach_learns",
             "test_envs.py::test_render_rollout_draws_the_cube",
             "test_differentiable.py::test_rollout_gradients_panda_cube_scene",
-            "test_differentiable.py::test_rollout_gradients_ur5e_and_singular_poses")
+            "test_differentiable.py::test_rollout_gradients_ur5e_and_singular_poses",
+            "test_mjwarp.py::test_sharded_loop_on_warp_equals_one_device")
 UNIT_SECONDS = {
     "test_notebook_runs[05_differentiable_control.ipynb]": 330, "test_tiny_ppo_reach_learns": 295,
     "test_envs.py": 270, "test_parity.py": 255, "test_gradients.py": 250,
@@ -271,7 +273,7 @@ UNIT_SECONDS = {
     "test_notebook_runs[03_variable_impedance_rl.ipynb]": 80, "test_differentiable.py": 55,
     "test_notebook_runs[06_force_control.ipynb]": 55, "test_notebook_runs[02_robosuite_migration.ipynb]": 55,
     "test_render_rollout_draws_the_cube": 50, "test_force_control.py": 100, "test_models.py": 40,
-    "test_xla_flags.py": 30, "test_mjwarp.py": 300,
+    "test_xla_flags.py": 30, "test_mjwarp.py": 300, "test_sharded_loop_on_warp_equals_one_device": 90,
 }
 
 
