@@ -37,8 +37,8 @@ from mujoco import mjx
 
 from mjx_ctrl import mjwarp_split
 
-__all__ = ["GRAPH_MODES", "STEP_MODES", "all_worlds_field", "dense_mass_matrix", "installed", "is_warp", "make_data",
-           "prepare", "prepare_stepped", "finish", "put_model", "step_mode", "tree_where"]
+__all__ = ["GRAPH_MODES", "STEP_MODES", "all_worlds_field", "dense_mass_matrix", "installed", "is_warp", "key_name",
+           "make_data", "prepare", "prepare_stepped", "finish", "put_model", "step_mode", "tree_where"]
 
 
 def installed() -> bool:
@@ -145,13 +145,17 @@ def _convex(mj, g1: int, g2: int) -> bool:
     return cd.MJ_COLLISION_TABLE.get(key) == CollisionType.CONVEX
 
 
+def key_name(key) -> str:
+    """The field or dict-key name of one ``jax.tree_util`` path entry ("" for a sequence index)."""
+    return str(getattr(key, "name", getattr(key, "key", "")))
+
+
 def all_worlds_field(path) -> bool:
     """Whether the pytree leaf at ``path`` (a ``jax.tree_util`` key path) is one of MJX-Warp data's buffers
     shared by all worlds (contacts, ``nacon``, ...: MJX's ``DATA_NON_VMAP``), which carry no batch axis."""
     from mujoco.mjx.warp import types as warp_types
 
-    names = {str(getattr(k, "name", getattr(k, "key", ""))) for k in path}
-    return bool(names & warp_types.DATA_NON_VMAP)
+    return bool({key_name(k) for k in path} & warp_types.DATA_NON_VMAP)
 
 
 def tree_where(done, new, old):

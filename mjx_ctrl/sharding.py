@@ -88,7 +88,7 @@ def _warp_leaves(treedef) -> tuple[tuple[bool, ...], tuple[int, ...]]:
     paths = [p for p, _ in jax.tree_util.tree_flatten_with_path(jax.tree_util.tree_unflatten(
         treedef, [0] * treedef.num_leaves))[0]]
     shared = tuple(mjwarp.all_worlds_field(p) for p in paths)
-    nacon = tuple(i for i, p in enumerate(paths) if shared[i] and _name(p[-1]) == "nacon")
+    nacon = tuple(i for i, p in enumerate(paths) if shared[i] and mjwarp.key_name(p[-1]) == "nacon")
     return shared, nacon
 
 
@@ -113,20 +113,19 @@ def _specs(tree: Any, msh: Mesh, field: str) -> Any:
     return jax.tree_util.tree_unflatten(treedef, specs)
 
 
-def _name(key) -> str:
-    return str(getattr(key, "name", getattr(key, "key", "")))
-
-
 def _is_spec(x) -> bool:
     return isinstance(x, PartitionSpec)
+
+
+def _place(tree: Any, msh: Mesh, specs: Any) -> Any:
+    return jax.device_put(tree, jax.tree_util.tree_map(lambda s: NamedSharding(msh, s), specs, is_leaf=_is_spec))
 
 
 def shard(tree: Any, msh: Mesh, field: str = "batch") -> Any:
     """``tree`` with the leading (B,) axis of every leaf split over the mesh (B/N rows per device); MJX-Warp's
     shared buffers as the module doc says."""
     _check_divisible(tree, msh, field)
-    specs = _specs(tree, msh, field)
-    return jax.device_put(tree, jax.tree_util.tree_map(lambda s: NamedSharding(msh, s), specs, is_leaf=_is_spec))
+    return _place(tree, msh, _specs(tree, msh, field))
 
 
 def replicate(tree: Any, msh: Mesh) -> Any:
@@ -150,7 +149,8 @@ def batched(fn: Callable, msh: Mesh, field: str = "batch", replicated: Sequence[
     ``fn`` itself must be batched (e.g. a ``jax.vmap``) and act on every row independently; arguments at
     the positions in ``replicated`` (e.g. policy parameters) are passed whole to every device. The result
     checks ``B % N`` (ValueError naming ``field``), places its inputs (:func:`shard`, :func:`replicate`) and
-    returns batch-sharded outputs. ``.jitted(n_args)`` is the underlying ``jax.jit`` object (``.lower(*args)``
+    returns batch-sharded outputs. ``.jitted(n_args, specs=None)`` is the underlying ``jax.jit`` object for
+    per-argument ``PartitionSpec`` trees ``specs`` (default: each argument's leading axis split; ``.lower(*args)``
     shows the compiled program).
     """
     replicated = frozenset(int(i) for i in replicated)
@@ -169,11 +169,11 @@ def batched(fn: Callable, msh: Mesh, field: str = "batch", replicated: Sequence[
         return cache[key]
 
     def call(*args):
-        split = shard(tuple(a for i, a in enumerate(args) if i not in replicated), msh, field)
-        it = iter(split)
-        placed = [replicate(a, msh) if i in replicated else next(it) for i, a in enumerate(args)]
-        specs = tuple(PartitionSpec() if i in replicated else _specs(a, msh, field) for i, a in enumerate(placed))
-        return compiled(len(args), specs)(*placed)
+        _check_divisible(tuple(a for i, a in enumerate(args) if i not in replicated), msh, field)
+        specs = tuple(PartitionSpec() if i in replicated else _specs(a, msh, field) for i, a in enumerate(args))
+        placed = [replicate(a, msh) if i in replicated else _place(a, msh, s) for i, (a, s) in
+                  enumerate(zip(args, specs))]
+        return compiled(len(args), None if msh.size == 1 else specs)(*placed)
 
     call.jitted = compiled
     return call
