@@ -2,7 +2,8 @@
 differentiate.
 
 Every piece of the loop differentiates by default (the controllers branch-free, MJX's constraint solve by
-its implicit derivative, :mod:`mjx_ctrl.constraint_solve`), so ``jax.grad`` of any loss of
+its implicit derivative, :mod:`mjx_ctrl.constraint_solve`; MJX's composite-inertia stages by a dense adjoint,
+:mod:`mjx_ctrl.adjoint`), so ``jax.grad`` of any loss of
 ``sim.policy_step`` / ``sim.rollout`` works as it is. What this module adds is memory: reverse mode keeps
 every substep's intermediates, ~100 kB per Panda arm and substep in float32, so 2,500 substeps of 1,024
 arms would need ~250 GB. :func:`rollout` recomputes them instead (``jax.checkpoint``)::

@@ -31,7 +31,7 @@ import jax.numpy as jnp
 import numpy as np
 from mujoco import mjx
 
-from mjx_ctrl import constraint_solve, mjwarp
+from mjx_ctrl import adjoint, constraint_solve, mjwarp
 
 
 class Stack(NamedTuple):
@@ -113,9 +113,10 @@ def finish(m: mjx.Model, d: mjx.Data, sensors: bool = False) -> mjx.Data:
 
 def _prepare_jax(m: mjx.Model, d: mjx.Data, sensors: bool = False) -> mjx.Data:
     """``fwd_position`` + ``fwd_velocity`` (robosuite's ``mj_step1``), plus position/velocity sensors: everything
-    the controllers read. Traced at :func:`matmul_precision` (full float32 products unless chosen otherwise)."""
+    the controllers read. ``fwd_position`` is :func:`mjx_ctrl.adjoint.fwd_position` (MJX's values, a cheaper
+    reverse mode). Traced at :func:`matmul_precision` (full float32 products unless chosen otherwise)."""
     with jax.default_matmul_precision(matmul_precision()):
-        d = mjx.fwd_position(m, d)
+        d = adjoint.fwd_position(m, d)
         if sensors:
             d = mjx.sensor_pos(m, d)
         d = mjx.fwd_velocity(m, d)

@@ -17,7 +17,7 @@ LAYERS = [
     ("foundation", ["_xla_cpu", "_quiet_import", "progress", "linalg", "rotations", "models", "mjwarp_split", "mjwarp"]),
     ("arm state", ["arm", "wrench", "states", "interpolators", "compat"]),
     ("controller laws", ["base", "controllers", "factory"]),
-    ("substep loop", ["constraint_solve", "sim", "differentiable", "sharding"]),
+    ("substep loop", ["adjoint", "constraint_solve", "sim", "differentiable", "sharding"]),
     ("Brax envs", ["envs"]),
     ("training", ["training", "train"]),
     ("command line", ["cli"]),
