@@ -16,8 +16,9 @@ for the whole tree at once::
     I_b = R_b diag(I) R_bᵀ + m_b (|o_b|² E - o_b o_bᵀ),   o_b = x_i,b - c_root(b)
     crb = A · cinert,   cdof_j = [a_j, a_j × (c_root - anchor_j)] (hinge) or [0, a_j] (slide)
 
-a ``jax.custom_jvp`` (forward and reverse mode, ``vmap``) whose transpose is small matrix products. Gradients w.r.t. ``body_mass`` and ``body_inertia`` (the
-model pytree, :func:`mjx_ctrl.differentiable.with_params`) pass the same way. Models with ball or free
+a ``jax.custom_jvp`` (forward and reverse mode, ``vmap``) whose transpose is small matrix products.
+Gradients w.r.t. ``body_mass`` and ``body_inertia`` (the model pytree,
+:func:`mjx_ctrl.differentiable.with_params`) pass the same way. Models with ball or free
 joints use MJX's ``fwd_position`` unchanged (:func:`supported`).
 """
 
