@@ -3,6 +3,7 @@
     python benchmarks/gradients.py                          # B=1024 Panda arms, 100 policy steps, nested checkpoints
     python benchmarks/gradients.py --checkpoint nested policy_step none --steps 10
     python benchmarks/gradients.py --solver implicit unrolled --batch 256 --steps 20   # the solver's derivative
+    python benchmarks/gradients.py --adjoint dense mjx --batch 256 --steps 4   # mjx_ctrl.adjoint against MJX's own
 
 The task: OSC_POSE (absolute input, the shipped Panda with its gripper) tracks one random target pose per
 arm for ``--steps`` policy steps of 25 substeps; the loss is the mean squared end-effector position error
@@ -35,7 +36,8 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
-def _setup(batch: int, steps: int, substeps: int, dtype: str, checkpoint, solver: str = "implicit"):
+def _setup(batch: int, steps: int, substeps: int, dtype: str, checkpoint, solver: str = "implicit",
+           adjoint: str = "dense"):
     import jax
     import jax.numpy as jnp
     import numpy as np
@@ -48,6 +50,11 @@ def _setup(batch: int, steps: int, substeps: int, dtype: str, checkpoint, solver
         jax.config.update("jax_enable_x64", True)
     mj = models.panda()
     arm, grip = models.panda_arms(mj)
+    if adjoint == "mjx":
+        # The comparison: MJX's own smooth dynamics, differentiated by jax as they are (same values).
+        from mjx_ctrl import adjoint as adj
+
+        adj.fwd_position, adj.fwd_velocity = mjx.fwd_position, mjx.fwd_velocity
     if solver == "unrolled":
         # The alternative not shipped: one Newton iteration (MJX then runs no while_loop) differentiated
         # through MJX's own solve and line search, instead of the 5-iteration solve's implicit derivative.
@@ -98,9 +105,10 @@ def _setup(batch: int, steps: int, substeps: int, dtype: str, checkpoint, solver
 
 
 def run_one(a) -> dict:
-    jax, params, loss, trajectory = _setup(a.batch, a.steps, a.substeps, a.dtype, a.checkpoint, a.solver)
+    jax, params, loss, trajectory = _setup(a.batch, a.steps, a.substeps, a.dtype, a.checkpoint, a.solver,
+                                           a.adjoint)
     row = dict(checkpoint=a.checkpoint, batch=a.batch, steps=a.steps, substeps=a.substeps, dtype=a.dtype,
-               solver=a.solver)
+               solver=a.solver, adjoint=a.adjoint)
     t = time.perf_counter()
     fwd = jax.jit(loss).lower(params).compile()
     row["compile_forward_s"] = time.perf_counter() - t
@@ -152,32 +160,34 @@ def main():
     p.add_argument("--solver", nargs="+", default=["implicit"], choices=["implicit", "unrolled"],
                    help="implicit: the shipped 5-iteration solve with its implicit derivative; unrolled: "
                         "opt.iterations = 1 differentiated through MJX's solve (compared: trajectory and gradient)")
+    p.add_argument("--adjoint", nargs="+", default=["dense"], choices=["dense", "mjx"],
+                   help="dense: mjx_ctrl.adjoint's tangents of MJX's tree sweeps (what ships); mjx: MJX's stages "
+                        "differentiated as they are (the comparison; same values)")
     p.add_argument("--save-grad", default=None, help=argparse.SUPPRESS)
     p.add_argument("--compile-only", action="store_true", help="compile and report XLA temp memory only")
     p.add_argument("--json", default=None)
     p.add_argument("--one", action="store_true", help=argparse.SUPPRESS)
     a = p.parse_args()
     if a.one:
-        a.checkpoint, a.solver = a.checkpoint[0], a.solver[0]
+        a.checkpoint, a.solver, a.adjoint = a.checkpoint[0], a.solver[0], a.adjoint[0]
         print("ROW " + json.dumps(run_one(a)), flush=True)
         return
     rows, saved = [], {}
     tmp = tempfile.mkdtemp()
-    for solver in a.solver:
-        for mode in a.checkpoint:
-            saved[solver, mode] = os.path.join(tmp, f"{solver}_{mode}.npz")
-            cmd = [sys.executable, __file__, "--one", "--checkpoint", mode, "--solver", solver] + (
-                ["--save-grad", saved[solver, mode]] if len(a.solver) > 1 else []) + sum(
-                ([f"--{k}", str(getattr(a, k))] for k in ("batch", "steps", "substeps", "dtype", "repeats")), [])
-            if a.compile_only:
-                cmd.append("--compile-only")
-            out = subprocess.run(cmd, capture_output=True, text=True)
-            row = next((json.loads(l[4:]) for l in out.stdout.splitlines() if l.startswith("ROW ")), None)
-            if row is None:
-                row = dict(checkpoint=mode, solver=solver, error=(out.stderr.strip().splitlines() or ["?"])[-1])
-            rows.append(row)
-            print(json.dumps(row), flush=True)
-    if len(a.solver) > 1 and not a.compile_only:
+    for solver, mode, adj in ((s, c, j) for s in a.solver for c in a.checkpoint for j in a.adjoint):
+        saved[solver, mode] = os.path.join(tmp, f"{solver}_{mode}.npz")
+        cmd = [sys.executable, __file__, "--one", "--checkpoint", mode, "--solver", solver, "--adjoint", adj] + (
+            ["--save-grad", saved[solver, mode]] if len(a.solver) > 1 else []) + sum(
+            ([f"--{k}", str(getattr(a, k))] for k in ("batch", "steps", "substeps", "dtype", "repeats")), [])
+        if a.compile_only:
+            cmd.append("--compile-only")
+        out = subprocess.run(cmd, capture_output=True, text=True)
+        row = next((json.loads(l[4:]) for l in out.stdout.splitlines() if l.startswith("ROW ")), None)
+        if row is None:
+            row = dict(checkpoint=mode, solver=solver, error=(out.stderr.strip().splitlines() or ["?"])[-1])
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+    if len(a.solver) > 1 and len(a.adjoint) == 1 and not a.compile_only:
         import numpy as np
 
         for mode in a.checkpoint:
@@ -192,8 +202,8 @@ def main():
                 cmp[f"grad_{k}_cosine"] = float(np.sum(g0 * g1) / (np.linalg.norm(g0) * np.linalg.norm(g1)))
             rows.append(dict(comparison="unrolled vs implicit", **cmp))
             print(json.dumps(rows[-1]), flush=True)
-    keys = ["solver", "checkpoint", "batch", "steps", "dtype", "compile_forward_s", "compile_grad_s", "forward_s", "grad_s",
-            "ratio", "xla_temp_gib", "peak_rss_gib", "finite"]
+    keys = ["solver", "adjoint", "checkpoint", "batch", "steps", "dtype", "compile_forward_s", "compile_grad_s",
+            "forward_s", "grad_s", "ratio", "xla_temp_gib", "peak_rss_gib", "finite"]
     print("| " + " | ".join(keys) + " |\n|" + "---|" * len(keys))
     for r in (r for r in rows if "comparison" not in r):
         print("| " + " | ".join(f"{r[k]:.3g}" if isinstance(r.get(k), float) else str(r.get(k, "")) for k in keys) + " |")

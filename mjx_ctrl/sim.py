@@ -113,13 +113,13 @@ def finish(m: mjx.Model, d: mjx.Data, sensors: bool = False) -> mjx.Data:
 
 def _prepare_jax(m: mjx.Model, d: mjx.Data, sensors: bool = False) -> mjx.Data:
     """``fwd_position`` + ``fwd_velocity`` (robosuite's ``mj_step1``), plus position/velocity sensors: everything
-    the controllers read. ``fwd_position`` is :func:`mjx_ctrl.adjoint.fwd_position` (MJX's values, a cheaper
-    reverse mode). Traced at :func:`matmul_precision` (full float32 products unless chosen otherwise)."""
+    the controllers read. Both are :mod:`mjx_ctrl.adjoint`'s (MJX's values, a cheaper reverse mode). Traced at
+    :func:`matmul_precision` (full float32 products unless chosen otherwise)."""
     with jax.default_matmul_precision(matmul_precision()):
         d = adjoint.fwd_position(m, d)
         if sensors:
             d = mjx.sensor_pos(m, d)
-        d = mjx.fwd_velocity(m, d)
+        d = adjoint.fwd_velocity(m, d)
         if sensors:
             d = mjx.sensor_vel(m, d)
     return d
