@@ -122,19 +122,17 @@ def run_one(a) -> dict:
     if a.compile_only:
         return row
     jax.block_until_ready(fwd(params))
-    ts = []
-    for _ in range(a.repeats):
+    tf, tg = [], []
+    for _ in range(a.repeats):  # alternated, so that a slow phase of a shared CPU hits both
         t = time.perf_counter()
         jax.block_until_ready(fwd(params))
-        ts.append(time.perf_counter() - t)
-    row["forward_s"] = min(ts)
-    ts = []
-    for _ in range(a.repeats):
+        tf.append(time.perf_counter() - t)
         t = time.perf_counter()
         val, grad = vg(params)
         jax.block_until_ready(grad)
-        ts.append(time.perf_counter() - t)
-    row["grad_s"] = min(ts)
+        tg.append(time.perf_counter() - t)
+    row["forward_s"], row["grad_s"] = min(tf), min(tg)
+    row["forward_all_s"], row["grad_all_s"] = tf, tg
     row["ratio"] = row["grad_s"] / row["forward_s"]
     if a.save_grad:
         import numpy as np

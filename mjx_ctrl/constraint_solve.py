@@ -26,9 +26,13 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 import mujoco
+from jax.ad_checkpoint import checkpoint_name
 from mujoco import mjx
 from mujoco.mjx._src import support
 from mujoco.mjx._src.types import ConeType, DisableBit
+
+
+SOLUTION = "constraint_solve.solution"  # checkpoint name of the solve's outputs (qacc, efc_force, qfrc_constraint)
 
 
 def _has_frictionloss(m) -> bool:
@@ -77,7 +81,9 @@ def _solve_jvp(primals, tangents):
     m, d = primals
     _, dd = tangents
     _check(m)
-    qacc, efc_force, qfrc_constraint = _solve(m, d)
+    # Named so that rematerialisation can keep the solution instead of re-running the solver's loop
+    # (mjx_ctrl.differentiable checkpoints substeps with save_only_these_names(SOLUTION)).
+    qacc, efc_force, qfrc_constraint = (checkpoint_name(x, SOLUTION) for x in _solve(m, d))
     qacc = jax.lax.stop_gradient(qacc)
     _, zones = _efc_force(m, d, d._impl.efc_J @ qacc - d._impl.efc_aref)
 

@@ -25,9 +25,12 @@ import jax
 import jax.numpy as jnp
 from mujoco import mjx
 
-from mjx_ctrl import sim
+from mjx_ctrl import constraint_solve, sim
 
 CHECKPOINTS = (None, "policy_step", "substep", "nested")
+# What a checkpointed substep keeps besides its inputs: the constraint solve's solution (nv + nefc + nv
+# numbers per world), so that the backward pass does not run the solver's Newton iterations again.
+SUBSTEP_POLICY = jax.checkpoint_policies.save_only_these_names(constraint_solve.SOLUTION)
 PARAMS = ("body_mass", "body_inertia", "dof_damping", "dof_armature", "dof_frictionloss")
 
 
@@ -38,7 +41,7 @@ def policy_step(m: mjx.Model, d: mjx.Data, stack: sim.Stack, states: tuple, acti
     states = sim.set_goals(m, d, stack, states, action)
     step = lambda d_, s_: sim.substep(m, d_, stack, s_, sensors)  # noqa: E731
     if checkpoint_substeps:
-        step = jax.checkpoint(step)
+        step = jax.checkpoint(step, policy=SUBSTEP_POLICY)
 
     def body(carry, _):
         return sim._same_dtypes(step(*carry), carry), None
