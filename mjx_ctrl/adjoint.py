@@ -253,8 +253,8 @@ def fwd_velocity(m: mjx.Model, d: mjx.Data) -> mjx.Data:
 
 
 def fwd_position(m: mjx.Model, d: mjx.Data) -> mjx.Data:
-    """``mjx.fwd_position(m, d)`` (same values) whose ``com_pos`` + ``crb`` differentiate by the dense adjoint
-    (module docstring); MJX's own where :func:`supported` is False. impl="jax" only."""
+    """``mjx.fwd_position(m, d)`` (same values) whose ``kinematics``, ``com_pos`` and ``crb`` differentiate by
+    the dense adjoints (module docstring); MJX's own where :func:`supported` is False. impl="jax" only."""
     if not supported(m):
         return mjx.fwd_position(m, d)
     d = d.replace(**dict(zip(_KIN_OUT, _kinematics(m, d))))
