@@ -2,8 +2,8 @@
 differentiate.
 
 Every piece of the loop differentiates by default (the controllers branch-free, MJX's constraint solve by
-its implicit derivative, :mod:`mjx_ctrl.constraint_solve`; MJX's composite-inertia stages by a dense adjoint,
-:mod:`mjx_ctrl.adjoint`), so ``jax.grad`` of any loss of
+its implicit derivative, :mod:`mjx_ctrl.constraint_solve`; MJX's sweeps over the body tree by dense
+adjoints, :mod:`mjx_ctrl.adjoint`), so ``jax.grad`` of any loss of
 ``sim.policy_step`` / ``sim.rollout`` works as it is. What this module adds is memory: reverse mode keeps
 every substep's intermediates, ~100 kB per Panda arm and substep in float32, so 2,500 substeps of 1,024
 arms would need ~250 GB. :func:`rollout` recomputes them instead (``jax.checkpoint``)::
@@ -11,6 +11,9 @@ arms would need ~250 GB. :func:`rollout` recomputes them instead (``jax.checkpoi
     checkpoint="policy_step"   keep (d, states) at each policy step; recompute a policy step's substeps
     checkpoint="substep"       keep (d, states) at each substep; recompute one substep at a time
     checkpoint="nested"        both: keep policy-step boundaries, and inside the recompute substep ones
+
+A checkpointed substep also keeps the constraint solve's solution (:data:`SUBSTEP_POLICY`), so the
+backward pass does not run the solver's Newton loop again.
     checkpoint=None            keep everything (sim.rollout)
 
 Gradients w.r.t. model parameters: pass an ``mjx.Model`` made by :func:`with_params` (it is a pytree;
