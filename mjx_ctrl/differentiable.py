@@ -11,10 +11,10 @@ arms would need ~250 GB. :func:`rollout` recomputes them instead (``jax.checkpoi
     checkpoint="policy_step"   keep (d, states) at each policy step; recompute a policy step's substeps
     checkpoint="substep"       keep (d, states) at each substep; recompute one substep at a time
     checkpoint="nested"        both: keep policy-step boundaries, and inside the recompute substep ones
+    checkpoint=None            keep everything (sim.rollout)
 
 A checkpointed substep also keeps the constraint solve's solution (:data:`SUBSTEP_POLICY`), so the
 backward pass does not run the solver's Newton loop again.
-    checkpoint=None            keep everything (sim.rollout)
 
 Gradients w.r.t. model parameters: pass an ``mjx.Model`` made by :func:`with_params` (it is a pytree;
 ``jax.grad`` / ``jax.vmap`` over the arrays given). Gradients cannot pass MJX-Warp's FFI: impl="jax".
