@@ -48,6 +48,11 @@ def supported(m: mjx.Model) -> bool:
     return not m.nmocap and bool(t.size) and bool(hinge_slide)
 
 
+def _onehot(ids, n: int) -> np.ndarray:
+    """Rows of the (n, n) identity picked by ``ids`` (len(ids), n); (0, n) for no ids."""
+    return np.eye(n)[np.asarray(ids, int)].reshape(-1, n)
+
+
 def _structure(m: mjx.Model):
     """Constant matrices of the tree: ancestor-or-self (nbody, nbody), one-hot roots (nbody, nbody), one-hot
     joint bodies (njnt, nbody), hinge mask (njnt, 1)."""
@@ -61,8 +66,8 @@ def _structure(m: mjx.Model):
             if b == 0:
                 break
             b = parent[b]
-    roots = np.eye(nb)[np.asarray(m.body_rootid)]
-    jnt_body = np.eye(nb)[np.asarray(m.jnt_bodyid)]
+    roots = _onehot(m.body_rootid, nb)
+    jnt_body = _onehot(m.jnt_bodyid, nb)
     hinge = (np.asarray(m.jnt_type) == int(mjx.JointType.HINGE)).astype(float)[:, None]
     return anc, roots, jnt_body, hinge
 
@@ -82,10 +87,9 @@ def _kin_structure(m: mjx.Model):
     anc, _, _, hinge = _structure(m)
     nb = anc.shape[0]
     jb = np.asarray(m.jnt_bodyid)
-    qj = np.eye(int(m.nq))[np.asarray(m.jnt_qposadr)] if m.njnt else np.zeros((0, int(m.nq)))
+    qj = _onehot(m.jnt_qposadr, int(m.nq))
     moves_body, moves_jnt = _moves(anc, jb)
-    geom = np.eye(nb)[np.asarray(m.geom_bodyid)] if m.ngeom else np.zeros((0, nb))
-    site = np.eye(nb)[np.asarray(m.site_bodyid)] if m.nsite else np.zeros((0, nb))
+    geom, site = _onehot(m.geom_bodyid, nb), _onehot(m.site_bodyid, nb)
     return qj, moves_body, moves_jnt, geom, site, hinge[:, 0]
 
 
@@ -204,7 +208,7 @@ def _dense_velocity(m, gravity, cdof, qvel, cinert):
     db = np.asarray(m.dof_bodyid)
     moves_body, moves_dof = (jnp.asarray(a, cdof.dtype) for a in _moves(anc, db))
     anc = jnp.asarray(anc, cdof.dtype)
-    on_body = jnp.asarray(np.eye(anc.shape[0])[db], cdof.dtype)
+    on_body = jnp.asarray(_onehot(db, anc.shape[0]), cdof.dtype)
     mm = lambda a, b: jnp.matmul(a, b, precision=_HI)  # noqa: E731
     cq = cdof * qvel[:, None]
     cvel = mm(moves_body.T, cq)
