@@ -21,7 +21,7 @@ SMOOTH = compat.Quirks(goal_ori_float32=False)  # robosuite's float32 goal round
 T, S = 2, 3  # policy steps, substeps per policy step
 
 
-def _loss_fn(m0, stack, ctrl, d0, observe_body, checkpoint="nested"):
+def _loss_fn(m0, stack, ctrl, d0, observe_body, checkpoint="substep"):
     arm = ctrl.arm
     qi = np.asarray(arm.qpos_idx)
 
@@ -81,8 +81,8 @@ def test_rollout_gradients_panda_cube_scene():
     over 2 policy steps w.r.t. actions, kp, damping ratio, nullspace kp, initial joints (per world) and link
     masses, joint damping, armature, friction loss (shared) equal central differences to 1e-4 relative at a
     regular pose; world 1 sits at the exactly stretched (singular) Panda and its gradients are finite.
-    Without rematerialisation (``checkpoint=None``: the same values; traced and compiled in 190 s instead
-    of 236 s, once, on the 2-core CPU); the UR5e test below runs the default ``"nested"``."""
+    With the default rematerialisation (``checkpoint="substep"``: the substep state carries the contacts'
+    constraint forces); the UR5e test below runs ``"nested"``."""
     with precision("float64"):
         mj = models.panda_cube()
         arm, grip = models.panda_arms(mj)
@@ -91,7 +91,7 @@ def test_rollout_gradients_panda_cube_scene():
         stack = sim.Stack.of(ctrl, mjx_ctrl.make("GRIP", grip))
         d0 = mjx.make_data(m0).replace(qpos=jnp.asarray(mj.key_qpos[mj.key(models.SCENE_KEYFRAME).id]))
         cube = mj.body(models.CUBE_BODY).id
-        vg = _loss_fn(m0, stack, ctrl, d0, cube, checkpoint=None)
+        vg = _loss_fn(m0, stack, ctrl, d0, cube)
         rng = np.random.default_rng(0)
         q = np.stack([np.asarray(models.PANDA_INIT_QPOS) + rng.normal(0, 0.1, 7), models.PANDA_STRETCHED_QPOS])
         p = _world_params(ctrl, q, stack.action_dim, rng)
@@ -117,7 +117,7 @@ def test_rollout_gradients_ur5e_and_singular_poses():
         ctrl = mjx_ctrl.make("OSC_POSE", arm, quirks=SMOOTH)
         stack = sim.Stack.of(ctrl)
         d0 = mjx.make_data(m0)
-        vg = _loss_fn(m0, stack, ctrl, d0, 0)
+        vg = _loss_fn(m0, stack, ctrl, d0, 0, checkpoint="nested")
         rng = np.random.default_rng(1)
         q = np.stack([np.asarray(models.UR5E_INIT_QPOS) + rng.normal(0, 0.1, 6)]
                      + [np.asarray(v) for v in models.UR5E_SINGULAR_QPOS.values()])
@@ -131,6 +131,47 @@ def test_rollout_gradients_ur5e_and_singular_poses():
         for k in p:  # the regular world's gradient does not depend on its singular neighbours
             np.testing.assert_allclose(gr[k][0], gp[k][0], rtol=1e-9, atol=1e-12)
         _check_fd(vg, p, mp, rng, 1e-4)
+
+
+def test_checkpointed_rollout_is_sim_rollout_with_force_feedback():
+    """``differentiable.rollout`` carries between substeps only the fields a substep writes
+    (``state_fields``), the rest from the initial data. Here OSC_HYBRID's closed-loop force feedback reads
+    the previous constraint solve's contact forces and ``sensors=True`` fills ``sensordata`` in both halves
+    of the step: the rollout (the press scene's pad pushed into the table, 2 policy steps of 3 substeps,
+    float64) equals ``sim.rollout``'s, final data, controller states and trace."""
+    from mjx_ctrl import wrench
+    from mjx_ctrl.envs import press
+
+    with precision("float64"):
+        mj = models.wiping_scene()
+        arm = mjx_ctrl.Arm.from_model(mj, site=models.PANDA_SITE, joints=models.PANDA_ARM_JOINTS,
+                                      base_site=models.PANDA_BASE_SITE)
+        ctrl = mjx_ctrl.make("OSC_HYBRID", arm, model=mj, **press.CONTROLLER)
+        key = mj.key(models.SCENE_KEYFRAME).id
+        q, _ = press.start_posture(mj, np.array(mj.key_qpos[key]), arm, mj.geom(models.WIPE_PAD_GEOM).id, -0.002)
+        m = mjx.put_model(mj)
+        stack = sim.Stack.of(ctrl)
+        d = mjx.make_data(m).replace(qpos=jnp.asarray(q), ctrl=jnp.asarray(mj.key_ctrl[key]))
+        d, states = sim.init(m, d, stack, sensors=True)
+        flat = jax.tree_util.tree_flatten_with_path(d)[0]
+        names = {jax.tree_util.keystr(flat[i][0]) for i in differentiable.state_fields(m, d, stack, states, True)}
+        assert {".qpos", ".qvel", ".ctrl", ".qacc_warmstart", ".sensordata", "._impl.efc_force"} <= names, names
+        assert not any(k in n for n in names for k in ("xpos", "xmat", "cdof", "efc_J", "qLD")), names
+        source = wrench.WrenchSource.from_model(mj, "contact")
+        actions = np.zeros((T, stack.action_dim))
+        actions[:, 8] = [-15.0, -5.0]  # push the table with 15 N, then 5 N
+
+        def obs(m_, d_):
+            return (d_.qpos, d_.qacc, d_.sensordata, d_.ctrl,
+                    wrench.contact_wrench(source, m_, d_, d_.site_xpos[arm.site_id]))
+
+        run = jax.jit(lambda f: f(m, d, stack, states, jnp.asarray(actions), S, sensors=True, observe=obs),
+                      static_argnums=0)
+        ref = run(sim.rollout)
+        out = run(differentiable.rollout)
+        assert float(jnp.abs(ref[2][4][:, 2]).min()) > 1.0  # the pad presses on the table at every step
+        for a, b in zip(jax.tree.leaves(ref), jax.tree.leaves(out)):
+            np.testing.assert_allclose(np.asarray(b), np.asarray(a), rtol=1e-10, atol=1e-10)
 
 
 def test_implicit_solve_matches_mjx_and_its_derivative():
