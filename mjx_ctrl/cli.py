@@ -221,7 +221,8 @@ def _train(args) -> int:
     if cfg is None:
         return 2
     limit = args.time_limit * 60.0 if args.time_limit else None
-    result = train.train(cfg["preset"], args.out, config=cfg, video=not args.no_video, time_limit_s=limit, resume=args.resume)
+    result = train.train(cfg["preset"], args.out, config=cfg, video=not args.no_video, time_limit_s=limit,
+                         resume=args.resume, overlap_compile=not args.serial_compile)
     final = result.history[-1] if result.history else {}
     print(f"done in {result.train_time:.1f} s: return {final.get('eval/episode_reward', float('nan')):.3f}, "
           f"success rate {final.get('eval/episode_solved', float('nan')):.1%}; saved to {args.out}")
@@ -298,6 +299,9 @@ def main(argv=None) -> int:
     tr.add_argument("--time-limit", type=float, default=None, metavar="MIN",
                     help="stop at the first eval after MIN minutes and keep that policy")
     tr.add_argument("--x64", action="store_true")
+    tr.add_argument("--serial-compile", action="store_true",
+                    help="compile the evaluation before the PPO training step instead of beside it (the step-0 "
+                         "eval then runs before the first training chunk)")
     tr.add_argument("--fast-compile", action="store_true",
                     help="faster compiles of the training program's nested scans, ~5%% slower steps: disables "
                          "XLA's simplify-while-loops pass and LLVM's expensive passes (a 4-policy-step rollout "

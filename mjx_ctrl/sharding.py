@@ -149,9 +149,9 @@ def batched(fn: Callable, msh: Mesh, field: str = "batch", replicated: Sequence[
     ``fn`` itself must be batched (e.g. a ``jax.vmap``) and act on every row independently; arguments at
     the positions in ``replicated`` (e.g. policy parameters) are passed whole to every device. The result
     checks ``B % N`` (ValueError naming ``field``), places its inputs (:func:`shard`, :func:`replicate`) and
-    returns batch-sharded outputs. ``.jitted(n_args, specs=None)`` is the underlying ``jax.jit`` object for
-    per-argument ``PartitionSpec`` trees ``specs`` (default: each argument's leading axis split; ``.lower(*args)``
-    shows the compiled program).
+    returns batch-sharded outputs. ``.precompile(*args)`` compiles ahead of the first call. ``.jitted(n_args,
+    specs=None)`` is the underlying ``jax.jit`` object for per-argument ``PartitionSpec`` trees ``specs``
+    (default: each argument's leading axis split; ``.lower(*args)`` shows the compiled program).
     """
     replicated = frozenset(int(i) for i in replicated)
     cache: dict = {}
@@ -168,14 +168,33 @@ def batched(fn: Callable, msh: Mesh, field: str = "batch", replicated: Sequence[
                 cache[key] = jax.jit(_shard_map(fn, msh, specs))
         return cache[key]
 
-    def call(*args):
+    executables: dict = {}  # ahead-of-time compiled programs (precompile), by the placed arguments' types
+
+    def place(args):
         _check_divisible(tuple(a for i, a in enumerate(args) if i not in replicated), msh, field)
         specs = tuple(PartitionSpec() if i in replicated else _specs(a, msh, field) for i, a in enumerate(args))
         placed = [replicate(a, msh) if i in replicated else _place(a, msh, s) for i, (a, s) in
                   enumerate(zip(args, specs))]
-        return compiled(len(args), None if msh.size == 1 else specs)(*placed)
+        return compiled(len(args), None if msh.size == 1 else specs), placed
+
+    def signature(f, placed):
+        leaves, treedef = jax.tree_util.tree_flatten(placed)
+        return id(f), treedef, tuple((x.shape, x.dtype, getattr(x, "weak_type", False)) for x in leaves)
+
+    def call(*args):
+        f, placed = place(args)
+        if executables:  # only after precompile: no per-call cost otherwise
+            f = executables.get(signature(f, placed), f)
+        return f(*placed)
+
+    def precompile(*args) -> None:
+        """Traces and compiles for arguments like ``args`` without running; later calls with such arguments
+        use that program. XLA releases the GIL while it compiles, so this may run in a thread."""
+        f, placed = place(args)
+        executables[signature(f, placed)] = f.lower(*placed).compile()
 
     call.jitted = compiled
+    call.precompile = precompile
     return call
 
 

@@ -361,6 +361,12 @@ def test_tiny_ppo_reach_learns(tmp_path):
     hist = json.loads((out / "metrics.json").read_text())
     first, last = hist[0], hist[-1]
     assert first["step"] == 0 and last["step"] >= 60_000
+    # the step-0 eval compiles beside the PPO step and runs after the first chunk: recorded in order
+    steps, times = [h["step"] for h in hist], [h["time"] for h in hist]
+    assert steps == sorted(set(steps)) and times == sorted(times), hist
+    shown = [int(line.split(" step ")[1].split()[0].replace(",", "")) for line in r.stdout.splitlines()
+             if line.startswith("[") and " step " in line]
+    assert shown == steps, r.stdout[-3000:]
     assert (out / "params.pkl").exists() and (out / "reward_curve.png").exists() and (out / "config.json").exists()
     gain = last["eval/episode_reward"] - first["eval/episode_reward"]
     assert gain > 10.0, (first, last)

@@ -61,7 +61,8 @@ def evaluate(
 
 def make_evaluator(env, make_policy, num_episodes: int, episode_length: int, deterministic: bool = True,
                    devices: Optional[list] = None):
-    """``fn(params, key) -> stats`` running ``num_episodes`` episodes of ``make_policy(params)`` (jitted once).
+    """``fn(params, key) -> stats`` running ``num_episodes`` episodes of ``make_policy(params)`` (jitted once;
+    ``fn.precompile(params, key)`` compiles it ahead of the first call).
 
     The episodes are split evenly over ``devices`` (jax devices, default all local ones; ValueError naming
     ``num_episodes`` unless it is a multiple of their number), each device stepping its own share with no
@@ -109,6 +110,11 @@ def make_evaluator(env, make_policy, num_episodes: int, episode_length: int, det
     def run(params, key):
         return sharded(params, *keys(key))
 
+    def precompile(params, key) -> None:
+        """Traces and compiles the evaluation for arguments like these without running it (may run in a
+        thread while another program compiles: XLA releases the GIL)."""
+        sharded.precompile(params, *keys(key))
+
     def fn(params, key) -> Dict[str, float]:
         t0 = time.time()
         ret, solved, final, dist = jax.device_get(run(params, key))
@@ -122,4 +128,5 @@ def make_evaluator(env, make_policy, num_episodes: int, episode_length: int, det
             "eval_time_s": time.time() - t0,
         }
 
+    fn.precompile = precompile
     return fn

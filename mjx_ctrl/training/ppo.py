@@ -6,6 +6,7 @@ module installs the stand-in from :mod:`mjx_ctrl.envs._brax_compat` only when ja
 
 from __future__ import annotations
 
+import threading
 import time
 from typing import Any, Callable, Dict, Optional
 
@@ -53,6 +54,7 @@ def train(
     video: bool = True,
     time_limit_s: Optional[float] = None,
     resume: Optional[str] = None,
+    overlap_compile: bool = True,
     **config_kwargs,
 ) -> runs.TrainResult:
     """Trains PPO on a task preset (``"reach"``, ``"reach_tiny"``, ``"pick_cube"``, ``"press"``).
@@ -79,6 +81,10 @@ def train(
     network, episode length and observation normalisation must equal this run's (ValueError naming the
     field); the other PPO settings (``num_envs``, ``num_timesteps``, ...) may differ, e.g. a CPU run
     continued on a GPU with more envs. ``num_timesteps`` counts the new steps only.
+
+    ``overlap_compile``: the evaluation compiles in a thread while Brax compiles the PPO training step (XLA
+    releases the GIL), so the first training chunk starts one compile earlier; the step-0 eval then runs
+    after that chunk, on the step-0 params, and is shown and recorded with the step-0 wall clock.
     """
     from brax.training.agents.ppo import train as ppo
 
@@ -103,23 +109,61 @@ def train(
     latest: Dict[str, Any] = {}
     status: Dict[str, Any] = {}  # the status line shown while XLA compiles (progress="print")
 
+    pending: Dict[str, Any] = {}  # the step-0 eval while its program compiles in a thread (overlap_compile)
+
+    def begin(what):  # replace the status line (progress="print")
+        if progress == "print":
+            status.get("s") and status["s"].stop()
+            status["s"] = progress_lib.Status(what)
+            status["s"].__enter__()
+
+    def record(step, params, k, when):
+        stats = evaluator["fn"](params, k)
+        entry = {"step": step0 + int(step), "time": when,
+                 **{f"eval/{k_}": v for k_, v in evaluation.eval_metrics(stats).items()}}
+        if step > 0 or not resume:  # a resumed run's step 0 is the previous run's last eval
+            history.append(entry)
+        return entry
+
+    def show_first(entry):
+        status.get("s") and status["s"].stop()
+        if shower is not None:
+            shower(step0, entry)
+
+    def resolve_pending():  # join the eval's compile, run the step-0 eval
+        pending["thread"].join()
+        if "error" in pending:
+            raise pending["error"]
+        entry = record(0, pending["params"], pending["key"], pending["time"])
+        pending.clear()
+        show_first(entry)
+
+    def precompile(p, k):
+        try:
+            evaluator["fn"].precompile(p, k)
+        except BaseException as e:  # re-raised in the main thread by resolve_pending
+            pending["error"] = e
+
     def policy_params_fn(step, make_policy, params):  # called at step 0 and after every training chunk
         if "fn" not in evaluator:
             evaluator["fn"] = evaluation.make_evaluator(env, make_policy, num_eval_envs, cfg["episode_length"],
                                              devices=devices)
         eval_key[0], k = jax.random.split(eval_key[0])
-        stats = evaluator["fn"](evaluation.strong(params), k)
-        entry = {"step": step0 + int(step), "time": time0 + time.time() - t0,
-                 **{f"eval/{k_}": v for k_, v in evaluation.eval_metrics(stats).items()}}
-        if step > 0 or not resume:  # a resumed run's step 0 is the previous run's last eval
-            history.append(entry)
-        if step == 0 and shower is not None:  # later entries are shown with their training metrics
-            status.get("s") and status["s"].stop()
-            shower(step0, entry)
-            if progress == "print":
-                status["s"] = progress_lib.Status("compiling the PPO training step, then the first training chunk")
-                status["s"].__enter__()
+        p = evaluation.strong(params)
         latest.update(make_policy=make_policy, params=params, step=int(step))
+        if step == 0 and overlap_compile:
+            pending.update(params=p, key=k, time=time0 + time.time() - t0)
+            pending["thread"] = threading.Thread(target=precompile, args=(p, k), daemon=True)
+            pending["thread"].start()
+            begin("compiling the evaluation and the PPO training step (in parallel), then the first "
+                  "training chunk")
+            return
+        if pending:
+            resolve_pending()
+        entry = record(step, p, k, time0 + time.time() - t0)
+        if step == 0:  # later entries are shown with their training metrics
+            show_first(entry)
+            begin("compiling the PPO training step, then the first training chunk")
         if out_dir is not None:
             runs.save_checkpoint(out_dir, cfg, params, history)
         if time_limit_s is not None and step > 0 and time.time() - t0 > time_limit_s:
@@ -144,9 +188,8 @@ def train(
               f"{ppo_kw['num_timesteps']:,} steps, {len(devices)} device(s) {devices}"
               + (f", resuming at step {step0:,}" if resume else ""), flush=True)
     notes = []
-    if progress == "print":
-        status["s"] = progress_lib.Status("compiling the environment reset and the evaluation (XLA, first call)")
-        status["s"].__enter__()
+    begin("compiling the environment reset" + (
+        " (XLA, first call)" if overlap_compile else " and the evaluation (XLA, first call)"))
     try:
         make_policy, params, _ = ppo.train(
             environment=env,
@@ -162,6 +205,8 @@ def train(
             restore_params=restore,
             **ppo_kw,
         )
+        if pending:  # no eval after step 0 (num_evals == 1)
+            resolve_pending()
     except _TimeUp:
         make_policy, params = latest["make_policy"], latest["params"]
         notes.append(f"stopped by time_limit_s={time_limit_s} at step {latest['step']:,} "
