@@ -68,12 +68,15 @@ def wrappers():
     return wrap
 
 
-def run(envs_n=32, horizon=10, updates=300, evals=11, lr=1e-3, eval_envs=128, seed=0, log=print) -> dict:
+def run(envs_n=32, horizon=10, updates=300, evals=11, lr=1e-3, eval_envs=128, seed=0, log=print, substeps=25,
+        episode_length=None) -> dict:
+    """APG on Reach; returns the eval history and the settings. ``substeps`` physics substeps per env step,
+    ``episode_length`` env steps per episode (default Reach's); smaller values only for quick checks."""
     from brax.training.agents.apg import networks as apg_networks
     from brax.training.agents.apg import train as apg
 
     _brax_compat.install()
-    env = envs.Reach(robot="panda")
+    env = envs.Reach(robot="panda", substeps=substeps)
     history = []
     t0 = time.time()
 
@@ -93,7 +96,7 @@ def run(envs_n=32, horizon=10, updates=300, evals=11, lr=1e-3, eval_envs=128, se
             f"solved {row['solved']:.3f}  "
             f"reward {row['episode_reward']:8.2f}")
 
-    env_episode = envs.reach.EPISODE_LENGTH
+    env_episode = int(episode_length or envs.reach.EPISODE_LENGTH)
     network = lambda obs, act, preprocess_observations_fn: apg_networks.make_apg_networks(  # noqa: E731
         obs, act, hidden_layer_sizes=(128, 128), preprocess_observations_fn=preprocess_observations_fn)
     make_policy, params, _ = apg.train(
@@ -101,7 +104,8 @@ def run(envs_n=32, horizon=10, updates=300, evals=11, lr=1e-3, eval_envs=128, se
         num_envs=envs_n, num_evals=evals, learning_rate=lr, num_eval_envs=eval_envs, seed=seed,
         normalize_observations=True, deterministic_eval=True, wrap_env_fn=wrappers(), network_factory=network,
         progress_fn=progress)
-    return {"history": history, "envs": envs_n, "horizon": horizon, "updates": updates, "lr": lr,
+    return {"history": history, "params": params, "envs": envs_n, "horizon": horizon, "updates": updates, "lr": lr,
+            "substeps": substeps, "episode_length": env_episode,
             "env_steps_per_update": envs_n * horizon, "jax": jax.__version__,
             "device": jax.devices()[0].device_kind, "wall_s": time.time() - t0}
 
@@ -139,14 +143,17 @@ def main(argv=None):
     p.add_argument("--lr", type=float, default=1e-3)
     p.add_argument("--eval-envs", type=int, default=128)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--substeps", type=int, default=25, help="physics substeps per env step")
+    p.add_argument("--episode-length", type=int, default=None, help="env steps per episode (default Reach's)")
     p.add_argument("--ppo", default=None, help="a PPO run's metrics.json to compare in the plot")
     p.add_argument("--plot", default=None)
     p.add_argument("--json", default=None)
     a = p.parse_args(argv)
-    out = run(a.envs, a.horizon, a.updates, a.evals, a.lr, a.eval_envs, a.seed)
+    out = run(a.envs, a.horizon, a.updates, a.evals, a.lr, a.eval_envs, a.seed, substeps=a.substeps,
+              episode_length=a.episode_length)
     if a.json:
         with open(a.json, "w") as f:
-            json.dump(out, f, indent=1)
+            json.dump({k: v for k, v in out.items() if k != "params"}, f, indent=1)
     if a.plot:
         ppo = json.load(open(a.ppo)) if a.ppo else None
         plot(out, a.plot, ppo)

@@ -273,7 +273,7 @@ UNIT_SECONDS = {
     "test_notebook_runs[03_variable_impedance_rl.ipynb]": 80, "test_differentiable.py": 55,
     "test_notebook_runs[06_force_control.ipynb]": 55, "test_notebook_runs[02_robosuite_migration.ipynb]": 55,
     "test_render_rollout_draws_the_cube": 50, "test_force_control.py": 100, "test_models.py": 40,
-    "test_xla_flags.py": 30, "test_adjoint.py": 110, "test_mjwarp.py": 300, "test_sharded_loop_on_warp_equals_one_device": 90,
+    "test_xla_flags.py": 30, "test_adjoint.py": 110, "test_examples.py": 150, "test_mjwarp.py": 300, "test_sharded_loop_on_warp_equals_one_device": 90,
 }
 
 
