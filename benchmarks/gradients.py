@@ -1,13 +1,15 @@
 """Cost of a gradient through the controlled loop: time and memory against the forward rollout.
 
-    python benchmarks/gradients.py                          # B=1024 Panda arms, 100 policy steps, nested checkpoints
-    python benchmarks/gradients.py --checkpoint nested policy_step none --steps 10
+    python benchmarks/gradients.py                          # B=1024 Panda arms, 100 policy steps, substep checkpoints
+    python benchmarks/gradients.py --checkpoint substep nested policy_step none --steps 10
     python benchmarks/gradients.py --solver implicit unrolled --batch 256 --steps 20   # the solver's derivative
     python benchmarks/gradients.py --adjoint dense mjx --batch 256 --steps 4   # mjx_ctrl.adjoint against MJX's own
+    python benchmarks/gradients.py --distribution uniform    # joints uniform over 80 % of their ranges
 
 The task: OSC_POSE (absolute input, the shipped Panda with its gripper) tracks one random target pose per
-arm for ``--steps`` policy steps of 25 substeps; the loss is the mean squared end-effector position error
-over the policy steps plus a torque penalty. The gradient is ``jax.value_and_grad`` of that loss w.r.t.
+arm (within ±15 cm of its start) for ``--steps`` policy steps of 25 substeps, from joints σ 0.2 rad about
+the init pose or from a ``--distribution`` of ``mjx_ctrl.states``; the loss is the mean squared
+end-effector position error over the policy steps plus a torque penalty. The gradient is ``jax.value_and_grad`` of that loss w.r.t.
 every arm's ``kp`` (6,), ``damping_ratio`` (6,) and target actions (steps, 7), vmapped over arms.
 
 ``--solver``: ``implicit`` is what ships (MJX's 5-iteration Newton solve, its implicit derivative,
@@ -37,7 +39,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 
 
 def _setup(batch: int, steps: int, substeps: int, dtype: str, checkpoint, solver: str = "implicit",
-           adjoint: str = "dense"):
+           adjoint: str = "dense", distribution=None):
     import jax
     import jax.numpy as jnp
     import numpy as np
@@ -68,7 +70,12 @@ def _setup(batch: int, steps: int, substeps: int, dtype: str, checkpoint, solver
     stack = sim.Stack.of(ctrl, g)
     rng = np.random.default_rng(0)
     q = np.tile(np.asarray(mj.qpos0), (batch, 1))
-    q[:, np.asarray(arm.qpos_idx)] = np.asarray(models.PANDA_INIT_QPOS) + rng.normal(0, 0.2, (batch, arm.n))
+    if distribution is None:  # the recorded rows' states: σ 0.2 rad about the init pose, unclipped
+        q[:, np.asarray(arm.qpos_idx)] = np.asarray(models.PANDA_INIT_QPOS) + rng.normal(0, 0.2, (batch, arm.n))
+    else:
+        from mjx_ctrl import states as states_lib
+
+        q[:, np.asarray(arm.qpos_idx)] = states_lib.for_robot("panda", distribution, batch, 0)[0]
     d0 = jax.vmap(lambda q: sim.prepare(m, mjx.make_data(m).replace(qpos=q)))(jnp.asarray(q))
     ee0 = np.asarray(d0.site_xpos[:, arm.site_id])
     target = ee0 + rng.uniform(-0.15, 0.15, ee0.shape)
@@ -106,9 +113,9 @@ def _setup(batch: int, steps: int, substeps: int, dtype: str, checkpoint, solver
 
 def run_one(a) -> dict:
     jax, params, loss, trajectory = _setup(a.batch, a.steps, a.substeps, a.dtype, a.checkpoint, a.solver,
-                                           a.adjoint)
+                                           a.adjoint, a.distribution)
     row = dict(checkpoint=a.checkpoint, batch=a.batch, steps=a.steps, substeps=a.substeps, dtype=a.dtype,
-               solver=a.solver, adjoint=a.adjoint)
+               solver=a.solver, adjoint=a.adjoint, distribution=a.distribution or "init_sigma0.2")
     t = time.perf_counter()
     fwd = jax.jit(loss).lower(params).compile()
     row["compile_forward_s"] = time.perf_counter() - t
@@ -152,9 +159,12 @@ def main():
     p.add_argument("--steps", type=int, default=100, help="policy steps")
     p.add_argument("--substeps", type=int, default=25)
     p.add_argument("--dtype", default="float32", choices=["float32", "float64"])
-    p.add_argument("--checkpoint", nargs="+", default=["nested"],
-                   choices=["nested", "policy_step", "substep", "none"])
+    p.add_argument("--checkpoint", nargs="+", default=["substep"],
+                   choices=["substep", "nested", "policy_step", "none"])
     p.add_argument("--repeats", type=int, default=1)
+    p.add_argument("--distribution", default=None, choices=["home_0.2", "home_0.5", "uniform", "singular"],
+                   help="joint states from mjx_ctrl.states (zero velocity); default: σ 0.2 rad about the init "
+                        "pose, unclipped (the recorded rows)")
     p.add_argument("--solver", nargs="+", default=["implicit"], choices=["implicit", "unrolled"],
                    help="implicit: the shipped 5-iteration solve with its implicit derivative; unrolled: "
                         "opt.iterations = 1 differentiated through MJX's solve (compared: trajectory and gradient)")
@@ -176,7 +186,8 @@ def main():
         saved[solver, mode] = os.path.join(tmp, f"{solver}_{mode}.npz")
         cmd = [sys.executable, __file__, "--one", "--checkpoint", mode, "--solver", solver, "--adjoint", adj] + (
             ["--save-grad", saved[solver, mode]] if len(a.solver) > 1 else []) + sum(
-            ([f"--{k}", str(getattr(a, k))] for k in ("batch", "steps", "substeps", "dtype", "repeats")), [])
+            ([f"--{k}", str(getattr(a, k))] for k in ("batch", "steps", "substeps", "dtype", "repeats")), []) + (
+            ["--distribution", a.distribution] if a.distribution else [])
         if a.compile_only:
             cmd.append("--compile-only")
         out = subprocess.run(cmd, capture_output=True, text=True)
