@@ -36,8 +36,9 @@ def test_prepare_values_and_gradients_equal_mjx(robot):
             return f(mm, mjx.make_data(mm).replace(qpos=q, qvel=v))
 
         args = (q, v, m.body_mass, m.body_inertia, m.body_pos)
-        a = jax.vmap(lambda q, v: run(_adjoint_prepare, q, v, *args[2:]))(q, v)
-        b = jax.vmap(lambda q, v: run(_mjx_prepare, q, v, *args[2:]))(q, v)
+        # jitted: op by op the two robots compiled ~4,000 one-op programs (150 s against 58 s jitted)
+        a = jax.jit(jax.vmap(lambda q, v: run(_adjoint_prepare, q, v, *args[2:])))(q, v)
+        b = jax.jit(jax.vmap(lambda q, v: run(_mjx_prepare, q, v, *args[2:])))(q, v)
         for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
             np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
 
@@ -53,8 +54,8 @@ def test_prepare_values_and_gradients_equal_mjx(robot):
                         + jnp.sum(o._impl.qLD ** 2) + jnp.sum(o._impl.actuator_moment ** 2))
             return jnp.sum(jax.vmap(one)(q, v))
 
-        g1 = jax.grad(lambda *x: loss(_adjoint_prepare, *x), argnums=(0, 1, 2, 3, 4))(*args)
-        g2 = jax.grad(lambda *x: loss(_mjx_prepare, *x), argnums=(0, 1, 2, 3, 4))(*args)
+        g1 = jax.jit(jax.grad(lambda *x: loss(_adjoint_prepare, *x), argnums=(0, 1, 2, 3, 4)))(*args)
+        g2 = jax.jit(jax.grad(lambda *x: loss(_mjx_prepare, *x), argnums=(0, 1, 2, 3, 4)))(*args)
         for name, x, y in zip(("qpos", "qvel", "body_mass", "body_inertia", "body_pos"), g1, g2):
             assert np.all(np.isfinite(np.asarray(x))), name
             np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-10,
@@ -63,8 +64,10 @@ def test_prepare_values_and_gradients_equal_mjx(robot):
 
         # forward mode: a joint-space tangent through both
         dq, dv = (jnp.asarray(rng.normal(size=x.shape)) for x in (q, v))
-        t1 = jax.jvp(lambda q, v: loss(_adjoint_prepare, q, v, *args[2:]), (q, v), (dq, dv))[1]
-        t2 = jax.jvp(lambda q, v: loss(_mjx_prepare, q, v, *args[2:]), (q, v), (dq, dv))[1]
+        def tangent(f):
+            return jax.jit(lambda q, v: jax.jvp(lambda q, v: loss(f, q, v, *args[2:]), (q, v), (dq, dv))[1])(q, v)
+
+        t1, t2 = tangent(_adjoint_prepare), tangent(_mjx_prepare)
         np.testing.assert_allclose(float(t1), float(t2), rtol=1e-10)
 
 
