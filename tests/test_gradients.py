@@ -180,7 +180,7 @@ def test_jax_grad_through_sim_prepare_end_to_end():
     q = jnp.asarray(home + 0.1, jnp.float32)
     gq = grad(q)
     d = prep(q, qd)
-    ct_d = _floats_only(jax.vjp(tau, d)[1](2 * tau(d))[0])
+    ct_d = jax.jit(lambda d: _floats_only(jax.vjp(tau, d)[1](2 * tau(d))[0]))(d)  # jitted: ~650 one-op programs
     np.testing.assert_allclose(gq, prep_vjp(q, qd, ct_d)[0], rtol=1e-3, atol=1e-3 * float(np.abs(gq).max()))
 
 
