@@ -264,16 +264,16 @@ OWN_UNIT = ("test_notebooks.py::test_notebook_runs", "test_envs.py::test_tiny_pp
             "test_differentiable.py::test_rollout_gradients_panda_cube_scene",
             "test_differentiable.py::test_rollout_gradients_ur5e_and_singular_poses",
             "test_mjwarp.py::test_sharded_loop_on_warp_equals_one_device")
-UNIT_SECONDS = {
-    "test_notebook_runs[05_differentiable_control.ipynb]": 330, "test_tiny_ppo_reach_learns": 295,
-    "test_envs.py": 270, "test_parity.py": 255, "test_gradients.py": 250,
-    "test_rollout_gradients_panda_cube_scene": 205, "test_controllers.py": 195, "test_robustness.py": 180,
-    "test_sharding.py": 165, "test_rollout_gradients_ur5e_and_singular_poses": 135, "test_opspace.py": 130,
-    "test_scenes.py": 125, "test_notebook_runs[01_quickstart.ipynb]": 90,
-    "test_notebook_runs[03_variable_impedance_rl.ipynb]": 80, "test_differentiable.py": 55,
-    "test_notebook_runs[06_force_control.ipynb]": 55, "test_notebook_runs[02_robosuite_migration.ipynb]": 55,
-    "test_render_rollout_draws_the_cube": 50, "test_force_control.py": 100, "test_models.py": 40,
-    "test_xla_flags.py": 30, "test_adjoint.py": 110, "test_examples.py": 150, "test_mjwarp.py": 300, "test_sharded_loop_on_warp_equals_one_device": 90,
+UNIT_SECONDS = {  # 2026-12-24, a run of the whole suite (test_adjoint.py after its programs were jitted)
+    "test_mjwarp.py": 180, "test_notebook_runs[05_differentiable_control.ipynb]": 165, "test_parity.py": 120,
+    "test_tiny_ppo_reach_learns": 115, "test_rollout_gradients_panda_cube_scene": 110, "test_envs.py": 105,
+    "test_examples.py": 105, "test_adjoint.py": 90, "test_gradients.py": 85, "test_sharding.py": 75,
+    "test_robustness.py": 60, "test_controllers.py": 60, "test_models.py": 55, "test_scenes.py": 55,
+    "test_notebook_runs[06_force_control.ipynb]": 47, "test_force_control.py": 45,
+    "test_sharded_loop_on_warp_equals_one_device": 45, "test_rollout_gradients_ur5e_and_singular_poses": 45,
+    "test_differentiable.py": 43, "test_opspace.py": 41, "test_notebook_runs[01_quickstart.ipynb]": 40,
+    "test_notebook_runs[03_variable_impedance_rl.ipynb]": 38, "test_notebook_runs[02_robosuite_migration.ipynb]": 28,
+    "test_xla_flags.py": 27, "test_render_rollout_draws_the_cube": 17,
 }
 
 
