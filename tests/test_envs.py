@@ -207,9 +207,12 @@ def test_controller_wrapper_on_brax_pipeline_env():
     inner = TorquePanda(n_frames=5)
     arm, _ = models.panda_arms(models.panda())
     env = envs.ControllerWrapper(inner, [mjx_ctrl.make("OSC_POSE", arm)])
-    assert env.action_size == 6 and env.substeps == 5 and env.observation_size == inner.observation_size
+    # the inner env's observation length, traced (Brax's own property runs the reset op by op: ~900 compiles)
+    inner_obs = jax.eval_shape(inner.reset, jax.random.PRNGKey(0)).obs.shape[-1]
+    assert env.action_size == 6 and env.substeps == 5 and env.observation_size == inner_obs
     reset, step = jax.jit(env.reset), jax.jit(env.step)
     s = reset(jax.random.PRNGKey(0))
+    assert s.obs.shape == (inner_obs,)
     z0 = float(s.pipeline_state.data.site_xpos[inner.site, 2])
     g0 = np.asarray(s.pipeline_state.ctrl[0].goal_pos)
     up = jnp.asarray([0, 0, 1.0, 0, 0, 0])

@@ -50,6 +50,17 @@ from mujoco import mjx
 from mjx_ctrl import arm as arm_lib
 from mjx_ctrl import factory, mjwarp, sim
 
+
+def observation_size_of(reset) -> Union[int, Any]:
+    """Observation length of an env whose ``reset(rng)`` returns a Brax State: ``reset`` traced once with
+    ``jax.eval_shape``, never run (Brax's ``PipelineEnv.observation_size`` runs its reset op by op: ~900
+    one-op compiles for the Panda). A pytree of shapes for dict observations."""
+    shape = jax.eval_shape(reset, jax.random.PRNGKey(0)).obs
+    if isinstance(shape, jax.ShapeDtypeStruct):
+        return shape.shape[-1]
+    return jax.tree.map(lambda x: x.shape, shape)
+
+
 IMPLS = ("jax", "warp")
 
 
@@ -257,12 +268,8 @@ class ControlledEnv(brax_base.Env):
 
     @property
     def observation_size(self):
-        """Observation length (traced once with ``jax.eval_shape`` of ``reset``), or a pytree of shapes for
-        dict observations."""
-        shape = jax.eval_shape(self.reset, jax.random.PRNGKey(0)).obs
-        if isinstance(shape, jax.ShapeDtypeStruct):
-            return shape.shape[-1]
-        return jax.tree.map(lambda x: x.shape, shape)
+        """Observation length, or a pytree of shapes for dict observations (:func:`observation_size_of`)."""
+        return observation_size_of(self.reset)
 
     @property
     def backend(self) -> str:

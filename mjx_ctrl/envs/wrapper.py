@@ -38,7 +38,7 @@ from brax.envs.wrappers import training as brax_training
 from mujoco import mjx
 
 from mjx_ctrl import mjwarp, sim
-from mjx_ctrl.envs.base import PipelineState, policy_to_controller_action
+from mjx_ctrl.envs.base import PipelineState, observation_size_of, policy_to_controller_action
 
 
 def _refresh_brax_fields(sys: Any, d: Any) -> Any:
@@ -99,6 +99,12 @@ class ControllerWrapper(brax_base.Wrapper):
     def action_size(self) -> int:
         """The stack's ``action_dim`` (each entry in [-1, 1])."""
         return self.stack.action_dim
+
+    @property
+    def observation_size(self):
+        """The inner env's observation length, read off this reset traced with ``jax.eval_shape`` (Brax's own
+        property runs the inner reset op by op)."""
+        return observation_size_of(self.reset)
 
     @property
     def _model(self) -> mjx.Model:
