@@ -9,8 +9,9 @@
 The task: OSC_POSE (absolute input, the shipped Panda with its gripper) tracks one random target pose per
 arm (within ±15 cm of its start) for ``--steps`` policy steps of 25 substeps, from joints σ 0.2 rad about
 the init pose or from a ``--distribution`` of ``mjx_ctrl.states``; the loss is the mean squared
-end-effector position error over the policy steps plus a torque penalty. The gradient is ``jax.value_and_grad`` of that loss w.r.t.
-every arm's ``kp`` (6,), ``damping_ratio`` (6,) and target actions (steps, 7), vmapped over arms.
+end-effector position error over the policy steps plus a torque penalty. The gradient is
+``jax.value_and_grad`` of that loss w.r.t. every arm's ``kp`` (6,), ``damping_ratio`` (6,) and target
+actions (steps, 7), vmapped over arms.
 
 ``--solver``: ``implicit`` is what ships (MJX's 5-iteration Newton solve, its implicit derivative,
 :mod:`mjx_ctrl.constraint_solve`); ``unrolled`` is the alternative the library does not take: one Newton

@@ -15,8 +15,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 def test_apg_reach_small(tmp_path):
     """Brax's analytic policy gradient through the controlled loop (4 envs, horizon 2 env steps of 2 substeps,
-    4 updates): two evals recorded, the policy gradient finite and non-zero at every update between them,
-    the JSON and the plot written."""
+    4 updates): two evals recorded, the policy gradient's norm Brax reports with the second finite and
+    non-zero, the JSON and the plot written."""
     js, png = tmp_path / "apg.json", tmp_path / "apg.png"
     cmd = [sys.executable, os.path.join(ROOT, "examples", "apg_reach.py"), "--envs", "4", "--horizon", "2",
            "--updates", "4", "--evals", "2", "--eval-envs", "4", "--substeps", "2", "--episode-length", "6",
