@@ -127,13 +127,19 @@ def enable_compilation_cache(path: str | None = None) -> str:
     MJX programs take 10-30 s to compile on a small CPU; with the cache a second run of the same
     program (same model, batch shape and jax version) loads it in a few seconds. ``path`` defaults to
     ``$MJX_CTRL_CACHE_DIR`` or ``~/.cache/mjx_ctrl/xla``. The CLI commands call this unless given
-    ``--no-cache``. Returns the directory used.
+    ``--no-cache``. Programs that compile in under a second are not kept, except where jax has a CUDA
+    plugin: there every program is, since the one-op programs run outside ``jit`` (Brax's network init,
+    key splits) take 40-170 ms each to compile for a GPU (115 of them, ~4 s, before PPO's first training
+    step) and a few ms to load. Returns the directory used.
     """
+    import importlib.util
+
     import jax
 
     path = path or os.environ.get("MJX_CTRL_CACHE_DIR") or os.path.join(
         os.path.expanduser("~"), ".cache", "mjx_ctrl", "xla")
     os.makedirs(path, exist_ok=True)
     jax.config.update("jax_compilation_cache_dir", path)
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+    cuda = any(importlib.util.find_spec(f"jax_cuda{v}_plugin") is not None for v in (12, 13))
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0 if cuda else 1.0)
     return path

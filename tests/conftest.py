@@ -9,13 +9,28 @@ import os
 # XLA:CPU's simplify-while-loops pass dominates compiling nested lax.scans (policy steps, rollouts): 90 s of
 # a 110 s compile for two policy steps of one unbatched world in a scan, even without the one-trip loops of
 # the gather expander (also disabled, as `import mjx_ctrl` does on CPU); LLVM's expensive passes add a third
-# of the rest; none of these changes what a program computes. Measured on the 2-core CPU:
-# test_policy_step_equals_the_step_by_step_loop 92 -> 47 s, the UR5e gradient test 112 -> 103 s; run time of
-# a B=1024 closed loop ~11 % slower. MJX_CTRL_TEST_XLA_DEFAULTS=1: XLA's defaults (and mjx_ctrl's flags).
-TEST_XLA_FLAGS = ("--xla_disable_hlo_passes=simplify-while-loops,gather_expander", "--xla_llvm_disable_expensive_passes=true")
+# of the rest. Measured on the 2-core CPU: test_policy_step_equals_the_step_by_step_loop 92 -> 47 s, the
+# UR5e gradient test 112 -> 103 s; run time of a B=1024 closed loop ~11 % slower. LLVM's optimisation level
+# 0 on top (the suite is compile-bound; XLA's own HLO passes still run): the whole suite 917 -> 766 s
+# (2026-12-24), its CPU time 28.1 -> 21.3 min, the compiled programs running several times slower (the tiny
+# PPO run's training steps 7x: test_tiny_ppo_reach_learns, which is run-bound, drops it: optimised_env).
+# None of these changes what a program computes beyond float rounding. MJX_CTRL_TEST_XLA_DEFAULTS=1: XLA's
+# defaults (and mjx_ctrl's flags).
+OPT_LEVEL_0 = "--xla_backend_optimization_level=0"
+TEST_XLA_FLAGS = ("--xla_disable_hlo_passes=simplify-while-loops,gather_expander",
+                  "--xla_llvm_disable_expensive_passes=true", OPT_LEVEL_0)
 if not os.environ.get("MJX_CTRL_TEST_XLA_DEFAULTS"):
     _have = os.environ.get("XLA_FLAGS", "")
     os.environ["XLA_FLAGS"] = " ".join([_have] + [f for f in TEST_XLA_FLAGS if f.split("=")[0] not in _have]).strip()
+
+
+
+def optimised_env(**extra) -> dict:
+    """``os.environ`` for a subprocess whose compiled programs must run at full speed: without LLVM's
+    optimisation level 0 (the other test flags kept), plus ``extra``."""
+    flags = " ".join(f for f in os.environ.get("XLA_FLAGS", "").split() if f != OPT_LEVEL_0)
+    return dict(os.environ, XLA_FLAGS=flags, **extra)
+
 
 # One persistent compilation cache for the whole run (both xdist workers, notebook kernels, CLI subprocesses:
 # they inherit the environment of the pytest process, which makes the folder before the workers start), so
@@ -264,16 +279,16 @@ OWN_UNIT = ("test_notebooks.py::test_notebook_runs", "test_envs.py::test_tiny_pp
             "test_differentiable.py::test_rollout_gradients_panda_cube_scene",
             "test_differentiable.py::test_rollout_gradients_ur5e_and_singular_poses",
             "test_mjwarp.py::test_sharded_loop_on_warp_equals_one_device")
-UNIT_SECONDS = {  # 2026-12-24, a run of the whole suite (test_adjoint.py after its programs were jitted)
-    "test_mjwarp.py": 180, "test_notebook_runs[05_differentiable_control.ipynb]": 165, "test_parity.py": 120,
-    "test_tiny_ppo_reach_learns": 115, "test_rollout_gradients_panda_cube_scene": 110, "test_envs.py": 105,
-    "test_examples.py": 105, "test_adjoint.py": 90, "test_gradients.py": 85, "test_sharding.py": 75,
-    "test_robustness.py": 60, "test_controllers.py": 60, "test_models.py": 55, "test_scenes.py": 55,
-    "test_notebook_runs[06_force_control.ipynb]": 47, "test_force_control.py": 45,
-    "test_sharded_loop_on_warp_equals_one_device": 45, "test_rollout_gradients_ur5e_and_singular_poses": 45,
-    "test_differentiable.py": 43, "test_opspace.py": 41, "test_notebook_runs[01_quickstart.ipynb]": 40,
-    "test_notebook_runs[03_variable_impedance_rl.ipynb]": 38, "test_notebook_runs[02_robosuite_migration.ipynb]": 28,
-    "test_xla_flags.py": 27, "test_render_rollout_draws_the_cube": 17,
+UNIT_SECONDS = {  # 2026-12-24, a suite run at LLVM optimisation level 0 (the tiny PPO run's from one without)
+    "test_tiny_ppo_reach_learns": 115, "test_mjwarp.py": 105, "test_notebook_runs[05_differentiable_control.ipynb]": 93,
+    "test_rollout_gradients_panda_cube_scene": 83, "test_examples.py": 81, "test_envs.py": 75,
+    "test_sharding.py": 66, "test_parity.py": 60, "test_gradients.py": 55, "test_adjoint.py": 52,
+    "test_rollout_gradients_ur5e_and_singular_poses": 40, "test_scenes.py": 40,
+    "test_sharded_loop_on_warp_equals_one_device": 39, "test_notebook_runs[03_variable_impedance_rl.ipynb]": 37,
+    "test_notebook_runs[06_force_control.ipynb]": 36, "test_controllers.py": 32, "test_robustness.py": 32,
+    "test_differentiable.py": 30, "test_notebook_runs[01_quickstart.ipynb]": 27, "test_xla_flags.py": 21,
+    "test_notebook_runs[02_robosuite_migration.ipynb]": 20, "test_opspace.py": 19, "test_models.py": 19,
+    "test_force_control.py": 15, "test_render_rollout_draws_the_cube": 12,
 }
 
 

@@ -23,7 +23,7 @@ from brax.io import mjcf
 import mjx_ctrl
 from mjx_ctrl import envs, models
 from mjx_ctrl.envs import _brax_compat
-from conftest import render_rollout_frames
+from conftest import optimised_env, render_rollout_frames
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -357,9 +357,10 @@ def test_tiny_ppo_reach_learns(tmp_path):
     rollout comes from the persistent compilation cache the training run filled).
     """
     out, cache = tmp_path / "run", str(tmp_path / "jax_cache")
+    env = optimised_env()  # run-bound: its programs compiled at LLVM's default optimisation (conftest)
     cmd = [sys.executable, "-m", "mjx_ctrl.cli", "train", "reach", "--preset", "reach_tiny", "--out", str(out),
            "--fast-compile", "--no-video", "--cache-dir", cache]
-    r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=900)
+    r = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     hist = json.loads((out / "metrics.json").read_text())
     first, last = hist[0], hist[-1]
@@ -377,7 +378,7 @@ def test_tiny_ppo_reach_learns(tmp_path):
     assert last["eval/episode_solved"] > first["eval/episode_solved"] + 0.4, (first, last)
     # evaluate the saved run (64 episodes = the preset's eval batch: the compiled eval comes from the cache)
     r = subprocess.run([sys.executable, "-m", "mjx_ctrl.cli", "evaluate", str(out), "--episodes", "64", "--json",
-                        "--fast-compile", "--cache-dir", cache], cwd=ROOT, capture_output=True, text=True,
+                        "--fast-compile", "--cache-dir", cache], cwd=ROOT, env=env, capture_output=True, text=True,
                        timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     stats = json.loads(r.stdout.strip().splitlines()[-1])
@@ -387,7 +388,7 @@ def test_tiny_ppo_reach_learns(tmp_path):
     out2 = tmp_path / "resumed"
     r = subprocess.run([sys.executable, "-m", "mjx_ctrl.cli", "train", "reach", "--resume", str(out), "--out",
                         str(out2), "--timesteps", "20000", "--num-evals", "2", "--fast-compile", "--no-video",
-                        "--cache-dir", cache], cwd=ROOT, capture_output=True, text=True, timeout=900)
+                        "--cache-dir", cache], cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     hist2 = json.loads((out2 / "metrics.json").read_text())
     cfg2 = json.loads((out2 / "config.json").read_text())
@@ -406,7 +407,8 @@ def test_tiny_ppo_reach_learns(tmp_path):
     with pytest.raises(ValueError, match="no config.json"):
         train.train("reach_tiny", resume=str(tmp_path / "nothing"))
     r = subprocess.run([sys.executable, "-m", "mjx_ctrl.cli", "train", "reach", "--resume", str(out), "--substeps",
-                        "5", "--out", str(tmp_path / "bad")], cwd=ROOT, capture_output=True, text=True, timeout=300)
+                        "5", "--out", str(tmp_path / "bad")], cwd=ROOT, env=env, capture_output=True, text=True,
+                       timeout=300)
     assert r.returncode == 2 and "'env' differs" in r.stderr and "Traceback" not in r.stderr, r.stderr[-2000:]
 
 
