@@ -11,9 +11,9 @@ import os
 # the gather expander (also disabled, as `import mjx_ctrl` does on CPU); LLVM's expensive passes add a third
 # of the rest. Measured on the 2-core CPU: test_policy_step_equals_the_step_by_step_loop 92 -> 47 s, the
 # UR5e gradient test 112 -> 103 s; run time of a B=1024 closed loop ~11 % slower. LLVM's optimisation level
-# 0 on top (the suite is compile-bound; XLA's own HLO passes still run): the whole suite 917 -> 766 s
-# (2026-12-24), its CPU time 28.1 -> 21.3 min, the compiled programs running several times slower (the tiny
-# PPO run's training steps 7x: test_tiny_ppo_reach_learns, which is run-bound, drops it: optimised_env).
+# 0 on top (the suite is compile-bound; XLA's own HLO passes still run): pytest 917 -> 766 s (2026-12-24),
+# CPU time 28.1 -> 21.3 min, the compiled programs running several times slower (the tiny PPO run's training
+# steps 7x: test_tiny_ppo_reach_learns, which is run-bound, drops it, optimised_env: 219 -> 104 s; pytest 647 s).
 # None of these changes what a program computes beyond float rounding. MJX_CTRL_TEST_XLA_DEFAULTS=1: XLA's
 # defaults (and mjx_ctrl's flags).
 OPT_LEVEL_0 = "--xla_backend_optimization_level=0"
@@ -279,16 +279,17 @@ OWN_UNIT = ("test_notebooks.py::test_notebook_runs", "test_envs.py::test_tiny_pp
             "test_differentiable.py::test_rollout_gradients_panda_cube_scene",
             "test_differentiable.py::test_rollout_gradients_ur5e_and_singular_poses",
             "test_mjwarp.py::test_sharded_loop_on_warp_equals_one_device")
-UNIT_SECONDS = {  # 2026-12-24, a suite run at LLVM optimisation level 0 (the tiny PPO run's from one without)
-    "test_tiny_ppo_reach_learns": 115, "test_mjwarp.py": 105, "test_notebook_runs[05_differentiable_control.ipynb]": 93,
-    "test_rollout_gradients_panda_cube_scene": 83, "test_examples.py": 81, "test_envs.py": 75,
-    "test_sharding.py": 66, "test_parity.py": 60, "test_gradients.py": 55, "test_adjoint.py": 52,
-    "test_rollout_gradients_ur5e_and_singular_poses": 40, "test_scenes.py": 40,
-    "test_sharded_loop_on_warp_equals_one_device": 39, "test_notebook_runs[03_variable_impedance_rl.ipynb]": 37,
-    "test_notebook_runs[06_force_control.ipynb]": 36, "test_controllers.py": 32, "test_robustness.py": 32,
-    "test_differentiable.py": 30, "test_notebook_runs[01_quickstart.ipynb]": 27, "test_xla_flags.py": 21,
-    "test_notebook_runs[02_robosuite_migration.ipynb]": 20, "test_opspace.py": 19, "test_models.py": 19,
-    "test_force_control.py": 15, "test_render_rollout_draws_the_cube": 12,
+UNIT_SECONDS = {  # 2026-12-24, a suite run at LLVM optimisation level 0 (pytest 647 s)
+    "test_mjwarp.py": 106, "test_tiny_ppo_reach_learns": 104, "test_parity.py": 89,
+    "test_notebook_runs[05_differentiable_control.ipynb]": 85, "test_rollout_gradients_panda_cube_scene": 79,
+    "test_examples.py": 78, "test_sharding.py": 67, "test_envs.py": 66, "test_gradients.py": 63,
+    "test_adjoint.py": 50, "test_robustness.py": 41, "test_notebook_runs[03_variable_impedance_rl.ipynb]": 41,
+    "test_models.py": 38, "test_sharded_loop_on_warp_equals_one_device": 38,
+    "test_rollout_gradients_ur5e_and_singular_poses": 36, "test_controllers.py": 36, "test_scenes.py": 36,
+    "test_notebook_runs[06_force_control.ipynb]": 35, "test_differentiable.py": 31,
+    "test_notebook_runs[01_quickstart.ipynb]": 28, "test_force_control.py": 26, "test_opspace.py": 25,
+    "test_xla_flags.py": 23, "test_notebook_runs[02_robosuite_migration.ipynb]": 21,
+    "test_render_rollout_draws_the_cube": 14,
 }
 
 
