@@ -99,12 +99,12 @@ def run(envs_n=32, horizon=10, updates=300, evals=11, lr=1e-3, eval_envs=128, se
     env_episode = int(episode_length or envs.reach.EPISODE_LENGTH)
     network = lambda obs, act, preprocess_observations_fn: apg_networks.make_apg_networks(  # noqa: E731
         obs, act, hidden_layer_sizes=(128, 128), preprocess_observations_fn=preprocess_observations_fn)
-    make_policy, params, _ = apg.train(
+    apg.train(
         environment=env, episode_length=env_episode, policy_updates=updates, horizon_length=horizon,
         num_envs=envs_n, num_evals=evals, learning_rate=lr, num_eval_envs=eval_envs, seed=seed,
         normalize_observations=True, deterministic_eval=True, wrap_env_fn=wrappers(), network_factory=network,
         progress_fn=progress)
-    return {"history": history, "params": params, "envs": envs_n, "horizon": horizon, "updates": updates, "lr": lr,
+    return {"history": history, "envs": envs_n, "horizon": horizon, "updates": updates, "lr": lr,
             "substeps": substeps, "episode_length": env_episode,
             "env_steps_per_update": envs_n * horizon, "jax": jax.__version__,
             "device": jax.devices()[0].device_kind, "wall_s": time.time() - t0}
@@ -153,7 +153,7 @@ def main(argv=None):
               episode_length=a.episode_length)
     if a.json:
         with open(a.json, "w") as f:
-            json.dump({k: v for k, v in out.items() if k != "params"}, f, indent=1)
+            json.dump(out, f, indent=1)
     if a.plot:
         ppo = json.load(open(a.ppo)) if a.ppo else None
         plot(out, a.plot, ppo)

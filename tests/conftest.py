@@ -24,12 +24,11 @@ if not os.environ.get("MJX_CTRL_TEST_XLA_DEFAULTS"):
     os.environ["XLA_FLAGS"] = " ".join([_have] + [f for f in TEST_XLA_FLAGS if f.split("=")[0] not in _have]).strip()
 
 
-
-def optimised_env(**extra) -> dict:
+def optimised_env() -> dict:
     """``os.environ`` for a subprocess whose compiled programs must run at full speed: without LLVM's
-    optimisation level 0 (the other test flags kept), plus ``extra``."""
+    optimisation level 0 (the other test flags kept)."""
     flags = " ".join(f for f in os.environ.get("XLA_FLAGS", "").split() if f != OPT_LEVEL_0)
-    return dict(os.environ, XLA_FLAGS=flags, **extra)
+    return dict(os.environ, XLA_FLAGS=flags)
 
 
 # One persistent compilation cache for the whole run (both xdist workers, notebook kernels, CLI subprocesses:
