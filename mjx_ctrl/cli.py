@@ -220,9 +220,17 @@ def _train(args) -> int:
         return 2
     if cfg is None:
         return 2
+    if args.trainer == "jit":
+        from mjx_ctrl.training import ppo_jit
+
+        why = ppo_jit.supports({k: v for k, v in cfg["ppo"].items() if k != "num_eval_envs"},
+                               len(train.local_devices(cfg.get("devices"))), randomized=cfg.get("randomize"))
+        if why:
+            print(f"mjx-ctrl train: --trainer jit cannot run this configuration ({why})", file=sys.stderr)
+            return 2
     limit = args.time_limit * 60.0 if args.time_limit else None
     result = train.train(cfg["preset"], args.out, config=cfg, video=not args.no_video, time_limit_s=limit,
-                         resume=args.resume, overlap_compile=not args.serial_compile)
+                         resume=args.resume, overlap_compile=not args.serial_compile, trainer=args.trainer)
     final = result.history[-1] if result.history else {}
     print(f"done in {result.train_time:.1f} s: return {final.get('eval/episode_reward', float('nan')):.3f}, "
           f"success rate {final.get('eval/episode_solved', float('nan')):.1%}; saved to {args.out}")
@@ -302,6 +310,9 @@ def main(argv=None) -> int:
     tr.add_argument("--serial-compile", action="store_true",
                     help="compile the evaluation before the PPO training step instead of beside it (the step-0 "
                          "eval then runs before the first training chunk)")
+    tr.add_argument("--trainer", default="auto", choices=("auto", "jit", "brax"),
+                    help="Brax's PPO as this package's two jitted programs on one device (jit: shorter compiles) "
+                         "or brax's ppo.train (several devices, --randomize); auto (default): jit where it runs")
     tr.add_argument("--fast-compile", action="store_true",
                     help="faster compiles of the training program's nested scans, ~5%% slower steps: disables "
                          "XLA's simplify-while-loops pass and LLVM's expensive passes (a 4-policy-step rollout "

@@ -1,4 +1,7 @@
-"""Brax PPO on a task preset, with this package's evals, checkpoints after every eval, time limit and resume.
+"""PPO on a task preset, with this package's evals, checkpoints after every eval, time limit and resume.
+
+The PPO is Brax's: on one device its algorithm run as :mod:`mjx_ctrl.training.ppo_jit`'s two jitted programs
+(shorter compiles), else (several devices, domain randomization, a Brax-only setting) ``ppo.train`` itself.
 
 jax >= 0.10 removed ``jax.device_put_replicated``, which brax 0.14.2's ``ppo.train`` calls; importing this
 module installs the stand-in from :mod:`mjx_ctrl.envs._brax_compat` only when jax lacks it.
@@ -15,7 +18,7 @@ import numpy as np
 
 from mjx_ctrl import envs, progress as progress_lib
 from mjx_ctrl.envs import _brax_compat
-from mjx_ctrl.training import config as config_lib, evaluation, runs
+from mjx_ctrl.training import config as config_lib, evaluation, ppo_jit, runs
 
 _brax_compat.install()
 
@@ -55,6 +58,7 @@ def train(
     time_limit_s: Optional[float] = None,
     resume: Optional[str] = None,
     overlap_compile: bool = True,
+    trainer: str = "auto",
     **config_kwargs,
 ) -> runs.TrainResult:
     """Trains PPO on a task preset (``"reach"``, ``"reach_tiny"``, ``"pick_cube"``, ``"press"``).
@@ -85,9 +89,11 @@ def train(
     ``overlap_compile``: the evaluation compiles in a thread while Brax compiles the PPO training step (XLA
     releases the GIL), so the first training chunk starts one compile earlier; the step-0 eval then runs
     after that chunk, on the step-0 params, and is shown and recorded with the step-0 wall clock.
-    """
-    from brax.training.agents.ppo import train as ppo
 
+    ``trainer``: ``"jit"`` (:mod:`~mjx_ctrl.training.ppo_jit`: one device, no domain randomization, the PPO
+    settings of its ``SUPPORTED``; ValueError naming the field otherwise), ``"brax"`` (``ppo.train``), or
+    ``"auto"`` (jit where it can run, else brax). Both give the same updates up to float rounding.
+    """
     cfg = config if config is not None else config_lib.build_config(task_or_preset, **config_kwargs)
     devices = config_lib.local_devices(cfg.get("devices"))
     config_lib.check_devices(cfg, len(devices))
@@ -101,6 +107,12 @@ def train(
     ppo_kw = dict(cfg["ppo"])
     num_eval_envs = int(ppo_kw.pop("num_eval_envs", 128))
     randomization_fn = envs.make_randomization_fn() if cfg.get("randomize") else None
+    if trainer not in ("auto", "jit", "brax"):
+        raise ValueError(f"trainer: must be 'auto', 'jit' or 'brax', got {trainer!r}")
+    why_not = ppo_jit.supports(ppo_kw, len(devices), randomized=randomization_fn is not None)
+    if trainer == "jit" and why_not:
+        raise ValueError(f"trainer: 'jit' cannot run this configuration ({why_not})")
+    use_jit = trainer == "jit" or (trainer == "auto" and why_not is None)
     t0 = time.time()
     shower = _printer(t0 - time0) if progress == "print" else progress
     evaluator: Dict[str, Any] = {}
@@ -155,8 +167,8 @@ def train(
             pending.update(params=p, key=k, time=time0 + time.time() - t0)
             pending["thread"] = threading.Thread(target=precompile, args=(p, k), daemon=True)
             pending["thread"].start()
-            begin("compiling the evaluation and the PPO training step (in parallel), then the first "
-                  "training chunk")
+            begin("compiling the evaluation and the PPO " + ("update" if use_jit else "training step")
+                  + " (in parallel), then the first training " + ("update" if use_jit else "chunk"))
             return
         if pending:
             resolve_pending()
@@ -187,24 +199,35 @@ def train(
               f"obs {env.observation_size}, {env.substeps} substeps/step, {ppo_kw['num_envs']} envs, "
               f"{ppo_kw['num_timesteps']:,} steps, {len(devices)} device(s) {devices}"
               + (f", resuming at step {step0:,}" if resume else ""), flush=True)
-    notes = []
-    begin("compiling the environment reset" + (
-        " (XLA, first call)" if overlap_compile else " and the evaluation (XLA, first call)"))
+    notes = [f"trainer: {'jit (mjx_ctrl.training.ppo_jit)' if use_jit else 'brax (ppo.train)'}"]
+
+    def first_update(s):  # ppo_jit: the first PPO update has run
+        if progress == "print":
+            status.get("s") and status["s"].stop()
+            print(f"[{time.time() - t0 + time0:7.1f} s] first PPO update done", flush=True)
+            begin("training to the first eval")
+
+    common = dict(environment=env, episode_length=cfg["episode_length"], wrap_env_fn=envs.wrap_for_training,
+                  network_factory=config_lib.network_factory(cfg["network"]), progress_fn=progress_fn,
+                  policy_params_fn=policy_params_fn, restore_params=restore, **ppo_kw)
+    if use_jit:
+        begin("compiling the PPO update and the init + env reset (XLA, in parallel)")
+    else:
+        begin("compiling the environment reset" + (
+            " (XLA, first call)" if overlap_compile else " and the evaluation (XLA, first call)"))
     try:
-        make_policy, params, _ = ppo.train(
-            environment=env,
-            episode_length=cfg["episode_length"],
-            wrap_env_fn=envs.wrap_for_training,
-            randomization_fn=randomization_fn,
-            network_factory=config_lib.network_factory(cfg["network"]),
-            progress_fn=progress_fn,
-            policy_params_fn=policy_params_fn,
-            run_evals=False,
-            num_eval_envs=1,
-            max_devices_per_host=len(devices),  # brax pmaps over jax.local_devices()[:len(devices)]
-            restore_params=restore,
-            **ppo_kw,
-        )
+        if use_jit:
+            make_policy, params, _ = ppo_jit.train(**common, on_first_update=first_update)
+        else:
+            from brax.training.agents.ppo import train as ppo
+
+            make_policy, params, _ = ppo.train(
+                **common,
+                randomization_fn=randomization_fn,
+                run_evals=False,
+                num_eval_envs=1,
+                max_devices_per_host=len(devices),  # brax pmaps over jax.local_devices()[:len(devices)]
+            )
         if pending:  # no eval after step 0 (num_evals == 1)
             resolve_pending()
     except _TimeUp:

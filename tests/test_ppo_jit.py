@@ -1,0 +1,64 @@
+"""``mjx_ctrl.training.ppo_jit``: Brax's PPO as two jitted programs gives Brax's own updates, and says where it
+cannot run. (That it learns is ``test_envs.py::test_tiny_ppo_reach_learns``: the CLI's default trainer.)"""
+
+import jax
+import numpy as np
+import pytest
+
+from mjx_ctrl import envs
+from mjx_ctrl.envs import _brax_compat
+from mjx_ctrl.training import config as config_lib, ppo_jit
+
+
+def test_same_updates_as_brax_ppo_train():
+    """Same config and seed through ``ppo_jit.train`` and ``brax ... ppo.train``: the same networks, resets and
+    unrolls, so the same params and loss metrics after 2 PPO updates (float32 rounding only: the two compile
+    different programs). Reach, 8 envs, 2 substeps, unrolls of 5."""
+    _brax_compat.install()
+    from brax.training.agents.ppo import train as brax_ppo
+
+    cfg = config_lib.build_config(
+        "reach_tiny", num_envs=8, num_timesteps=160, num_evals=2, env_overrides={"substeps": 2},
+        ppo_overrides={"batch_size": 8, "num_minibatches": 2, "num_updates_per_batch": 2, "unroll_length": 5})
+    env = config_lib.make_env(cfg["task"], **cfg["env"])
+    kw = {k: v for k, v in cfg["ppo"].items() if k != "num_eval_envs"}
+    assert ppo_jit.supports(kw) is None
+    common = dict(environment=env, episode_length=cfg["episode_length"], wrap_env_fn=envs.wrap_for_training,
+                  network_factory=config_lib.network_factory(cfg["network"]), **kw)
+    seen, firsts = {"jit": [], "brax": []}, []
+    _, p_jit, m_jit = ppo_jit.train(**common, policy_params_fn=lambda s, mp, p: seen["jit"].append(s),
+                                    on_first_update=firsts.append)
+    _, p_brax, m_brax = brax_ppo.train(**common, policy_params_fn=lambda s, mp, p: seen["brax"].append(s),
+                                       run_evals=False, num_eval_envs=1)
+    assert seen["jit"] == seen["brax"] == [0, 160], seen
+    assert len(firsts) == 1 and firsts[0] > 0
+    assert jax.tree.structure(p_jit) == jax.tree.structure(p_brax)
+    moved = 0.0
+    for a, b in zip(jax.tree.leaves(p_jit), jax.tree.leaves(p_brax)):
+        a, b = np.asarray(a), np.asarray(b)
+        assert a.shape == b.shape and a.dtype == b.dtype
+        np.testing.assert_allclose(a, b, rtol=2e-4, atol=2e-5 * (1.0 + float(np.max(np.abs(b)))))
+    _, p_init, _ = ppo_jit.train(**{**common, "num_timesteps": 0})
+    for a, b in zip(jax.tree.leaves(p_init), jax.tree.leaves(p_jit)):
+        moved = max(moved, float(np.max(np.abs(np.asarray(a) - np.asarray(b)))))
+    assert moved > 1e-3  # the updates changed the params (the comparison above is not of two inits)
+    for k in ("training/policy_loss", "training/v_loss", "training/entropy_loss", "training/total_loss"):
+        assert np.isfinite(m_jit[k]) and m_jit[k] == pytest.approx(float(m_brax[k]), rel=1e-3, abs=1e-5), k
+    assert m_jit["training/sps"] > 0 and m_jit["training/learning_rate"] == pytest.approx(cfg["ppo"]["learning_rate"])
+
+
+def test_supports_names_what_it_cannot_run():
+    kw = config_lib.preset("reach")["ppo"]
+    kw.pop("num_eval_envs")
+    assert ppo_jit.supports(kw) is None
+    assert "devices" in ppo_jit.supports(kw, n_devices=2)
+    assert "randomize" in ppo_jit.supports(kw, randomized=True)
+    assert "learning_rate_schedule" in ppo_jit.supports({**kw, "learning_rate_schedule": "ADAPTIVE_KL"})
+    env = config_lib.make_env("reach", substeps=2)
+    with pytest.raises(ValueError, match="batch_size"):
+        ppo_jit.build(env, config_lib.network_factory({"policy_hidden": [8], "value_hidden": [8]}), num_envs=8,
+                      episode_length=10, wrap_env_fn=envs.wrap_for_training, batch_size=3, num_minibatches=2)
+    from mjx_ctrl import train
+
+    with pytest.raises(ValueError, match="trainer"):
+        train.train("reach_tiny", trainer="fast", progress=None, video=False)
