@@ -201,10 +201,13 @@ def train(
               + (f", resuming at step {step0:,}" if resume else ""), flush=True)
     notes = [f"trainer: {'jit (mjx_ctrl.training.ppo_jit)' if use_jit else 'brax (ppo.train)'}"]
 
-    def first_update(s):  # ppo_jit: the first PPO update has run
+    def first_update(times):  # ppo_jit: the first PPO update has run
+        notes.append("first PPO update: " + ", ".join(f"{k[:-2].replace('_', ' ')} at {v:.1f} s"
+                                                     for k, v in sorted(times.items(), key=lambda kv: kv[1])))
         if progress == "print":
             status.get("s") and status["s"].stop()
-            print(f"[{time.time() - t0 + time0:7.1f} s] first PPO update done", flush=True)
+            print(f"[{time.time() - t0 + time0:7.1f} s] first PPO update done ({notes[-1][18:]} after "
+                  f"training began)", flush=True)
             begin("training to the first eval")
 
     common = dict(environment=env, episode_length=cfg["episode_length"], wrap_env_fn=envs.wrap_for_training,

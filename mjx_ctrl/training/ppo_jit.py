@@ -1,4 +1,4 @@
-"""PPO on one device as two jitted programs (init, update), compiled side by side, for a short wait to the first update.
+"""PPO on one device as jitted programs (init, rollout, learn) compiled side by side: a short wait to the first update.
 
 The algorithm, its settings and its random keys are those of ``brax.training.agents.ppo.train`` on one device
 (Brax's networks, PPO loss with GAE, Welford observation statistics, Adam with global-norm clipping): the same
@@ -7,13 +7,13 @@ is how it is compiled:
 
 - the network, optimiser and normaliser init and the env reset are one jitted program (Brax runs the init
   outside ``jit``: ~115 one-op programs, each compiled for the device);
-- one PPO update (an unroll of ``batch_size * num_minibatches`` env steps, then ``num_updates_per_batch``
-  passes over the minibatches) is one jitted program with its state donated, called once per update from
-  Python (Brax ``pmap``s a ``scan`` of the updates between evals: on jax >= 0.10 a ``shard_map`` whose trace
-  is several seconds longer);
-- the update is traced from the init's abstract output and compiled in a thread while the init compiles and
-  runs (XLA releases the GIL), and the caller's step-0 ``policy_params_fn`` may compile its evaluation beside
-  both.
+- one PPO update is two jitted programs, the rollout (``batch_size * num_minibatches`` env steps) and the
+  learning (``num_updates_per_batch`` passes over the minibatches), their inputs donated, called once per
+  update from Python (Brax ``pmap``s a ``scan`` of whole updates between evals: on jax >= 0.10 a ``shard_map``
+  whose trace alone takes seconds);
+- both are traced from the init's abstract output and compiled in threads, beside each other and beside the
+  init's compile and run (XLA releases the GIL); the caller's step-0 ``policy_params_fn`` may compile its
+  evaluation beside them too.
 
 :func:`train` takes the subset of ``ppo.train``'s arguments listed in :data:`SUPPORTED` and returns what it
 returns, ``(make_policy, (normalizer, policy, value) params, metrics)``; :func:`supports` says whether a
@@ -52,12 +52,17 @@ class Programs(NamedTuple):
 
     ``init(key) -> (TrainingState, env_state, local_key)``: Brax's key derivation from the seed key, network,
     optimiser and normaliser init, env reset (the batch of ``num_envs``).
-    ``update((TrainingState, env_state, key)) -> ((TrainingState, env_state, key), metrics)``: one PPO update
-    (donates its argument). ``epoch_key(local_key) -> (local_key, key)``: the key an eval interval starts from.
+    One PPO update is ``rollout`` then ``learn`` (two programs, so that they compile in parallel):
+    ``rollout(state, env_state, key) -> (env_state, data, key_sgd, next_key)``: ``batch_size *
+    num_minibatches / num_envs`` unrolls of ``unroll_length`` steps of every env (donates ``env_state``);
+    ``learn(state, data, key_sgd) -> (state, metrics)``: the observation statistics, then
+    ``num_updates_per_batch`` passes of Adam over the shuffled minibatches (donates ``state`` and ``data``).
+    ``epoch_key(local_key) -> (local_key, key)``: the key an eval interval starts from.
     """
 
     init: Callable
-    update: Callable
+    rollout: Callable
+    learn: Callable
     epoch_key: Callable
     make_policy: Callable
     env_steps_per_update: int
@@ -158,8 +163,7 @@ def build(
             shuffled, length=num_minibatches)
         return (opt_state, params, key), metrics
 
-    def update(carry):
-        state, env_state, key = carry
+    def rollout(state, env_state, key):
         key_sgd, key_unroll, new_key = jax.random.split(key, 3)
         policy = make_policy((state.normalizer_params, state.params.policy, state.params.value))
 
@@ -173,18 +177,22 @@ def build(
         (env_state, _), data = jax.lax.scan(one_unroll, (env_state, key_unroll), (), length=unrolls)
         data = jax.tree.map(lambda x: jnp.swapaxes(x, 1, 2), data)  # (unrolls, envs, T, ...)
         data = jax.tree.map(lambda x: x.reshape((-1,) + x.shape[2:]), data)  # (unrolls * envs, T, ...)
+        return _strong((env_state, data, key_sgd, new_key))
+
+    def learn(state, data, key_sgd):
         normalizer_params = running_statistics.update(state.normalizer_params, data.observation)
         (opt_state, params, _), metrics = jax.lax.scan(
             functools.partial(sgd_pass, data=data, normalizer_params=normalizer_params),
             (state.optimizer_state, state.params, key_sgd), (), length=num_updates_per_batch)
         new = TrainingState(optimizer_state=opt_state, params=params, normalizer_params=normalizer_params)
-        return _strong((new, env_state, new_key)), jax.tree.map(jnp.mean, metrics)
+        return _strong(new), jax.tree.map(jnp.mean, metrics)
 
     def epoch_key(local_key):
         epoch, local_key = jax.random.split(local_key)
         return local_key, jax.random.split(epoch, 1)[0]  # Brax splits per device; device 0's
 
-    programs = Programs(init=jax.jit(init), update=jax.jit(update, donate_argnums=0), epoch_key=jax.jit(epoch_key),
+    programs = Programs(init=jax.jit(init), rollout=jax.jit(rollout, donate_argnums=1),
+                        learn=jax.jit(learn, donate_argnums=(0, 1)), epoch_key=jax.jit(epoch_key),
                         make_policy=make_policy,
                         env_steps_per_update=batch_size * unroll_length * num_minibatches * action_repeat)
     return programs, wenv
@@ -207,18 +215,21 @@ def train(
     progress_fn: Callable[[int, Dict[str, Any]], None] = lambda *a: None,
     policy_params_fn: Callable[..., None] = lambda *a: None,
     restore_params: Optional[Any] = None,
-    on_first_update: Optional[Callable[[float], None]] = None,
+    on_first_update: Optional[Callable[[Dict[str, float]], None]] = None,
     learning_rate: float = 1e-4,
     **ppo_kwargs,
 ):
     """Brax's ``ppo.train`` on one device (its arguments of :data:`SUPPORTED`; evals are the caller's, as with
     ``run_evals=False``): ``policy_params_fn(step, make_policy, params)`` at step 0 and after every one of the
     ``max(num_evals - 1, 1)`` intervals, then ``progress_fn(step, metrics)`` (``training/sps``,
-    ``training/walltime``, the loss terms as ``training/<name>``, each a mean over the interval's updates).
+    ``training/walltime``, ``training/learning_rate``, the loss terms as ``training/<name>``, each a mean over
+    the interval's updates).
 
-    ``restore_params``: ``(normalizer, policy, value)`` params to start from. ``on_first_update(seconds)``:
-    called once the first PPO update has run (seconds since this call began, compilation included).
-    Returns ``(make_policy, params, metrics)``.
+    ``restore_params``: ``(normalizer, policy, value)`` params to start from. ``on_first_update(times)``: called
+    once the first PPO update has run, with seconds since this call began: ``first_update_s``, ``traced_s``
+    (rollout and learn traced and lowered), ``init_s`` (init + reset compiled and run), ``rollout_compiled_s``,
+    ``learn_compiled_s`` (each compile finished; they run in threads beside the init and the caller's step-0
+    ``policy_params_fn``). Returns ``(make_policy, params, metrics)``.
     """
     t_start = time.time()
     programs, _ = build(environment, network_factory, num_envs=num_envs, episode_length=episode_length,
@@ -227,48 +238,57 @@ def train(
     intervals = max(num_evals - 1, 1)
     updates_per_interval = int(np.ceil(num_timesteps / (intervals * per_update)))
     key = jax.random.PRNGKey(seed)
-
+    times: Dict[str, float] = {}
     compiled: Dict[str, Any] = {}
 
-    def compile_update(lowered):
-        try:
-            compiled["update"] = lowered.compile()
-        except BaseException as e:  # re-raised in the calling thread
-            compiled["error"] = e
+    def compile_in_thread(name, lowered):
+        def run():
+            try:
+                compiled[name] = lowered.compile()
+                times[f"{name}_compiled_s"] = time.time() - t_start
+            except BaseException as e:  # re-raised in the calling thread
+                compiled.setdefault("error", e)
 
-    thread = None
-    if num_timesteps > 0:
-        # trace the update from the init's abstract output, compile it beside the init (XLA releases the GIL)
-        state_shape = jax.eval_shape(programs.init, key)
-        key_shape = jax.eval_shape(programs.epoch_key, state_shape[2])[1]
-        lowered = programs.update.lower((state_shape[0], state_shape[1], key_shape))
-        thread = threading.Thread(target=compile_update, args=(lowered,), daemon=True)
-        thread.start()
+        th = threading.Thread(target=run, daemon=True)
+        th.start()
+        return th
+
+    threads = []
+    if num_timesteps > 0:  # trace from abstract values, compile beside the init (XLA releases the GIL)
+        s_shape, e_shape, k_shape = jax.eval_shape(programs.init, key)
+        k_shape = jax.eval_shape(programs.epoch_key, k_shape)[1]
+        threads.append(compile_in_thread("rollout", programs.rollout.lower(s_shape, e_shape, k_shape)))
+        _, d_shape, ks_shape, _ = jax.eval_shape(programs.rollout, s_shape, e_shape, k_shape)
+        threads.append(compile_in_thread("learn", programs.learn.lower(s_shape, d_shape, ks_shape)))
+        times["traced_s"] = time.time() - t_start
     state, env_state, local_key = programs.init(key)
     if restore_params is not None:
         norm, policy, value = restore_params
         state = state._replace(normalizer_params=norm, params=state.params.replace(policy=policy, value=value))
         state = jax.jit(_strong)(state)
     params = _params(state)
+    jax.block_until_ready(params)
+    times["init_s"] = time.time() - t_start
     if num_timesteps == 0:
         return programs.make_policy, params, {}
     policy_params_fn(0, programs.make_policy, params)
-    thread.join()
+    for th in threads:
+        th.join()
     if "error" in compiled:
         raise compiled["error"]
-    update = compiled["update"]
+    rollout, learn = compiled["rollout"], compiled["learn"]
     step, walltime, metrics = 0, 0.0, {}
     for _ in range(intervals):
         t = time.time()
         local_key, k = programs.epoch_key(local_key)
-        carry, per = (state, env_state, k), []
+        per = []
         for i in range(updates_per_interval):
-            carry, m = update(carry)
+            env_state, data, key_sgd, k = rollout(state, env_state, k)
+            state, m = learn(state, data, key_sgd)
             per.append(m)
             if on_first_update is not None and step == 0 and i == 0:
                 jax.block_until_ready(m)
-                on_first_update(time.time() - t_start)
-        state, env_state, _ = carry
+                on_first_update({**times, "first_update_s": time.time() - t_start})
         per = jax.device_get(per)  # host-side means: no one-op device programs
         dt = time.time() - t
         walltime += dt
