@@ -2,25 +2,60 @@
 cannot run. (That it learns is ``test_envs.py::test_tiny_ppo_reach_learns``: the CLI's default trainer.)"""
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
+from brax.envs import base as brax_base
 
 from mjx_ctrl import envs
 from mjx_ctrl.envs import _brax_compat
 from mjx_ctrl.training import config as config_lib, ppo_jit
 
 
+class PointMass(brax_base.Env):
+    """A point in the plane moved by its action toward a random target (episodes of the wrapper's length): the
+    trainers' comparison needs an env, not a robot, and this one compiles in a second."""
+
+    def reset(self, rng):
+        pos, target = jax.random.uniform(rng, (2, 2), minval=-1.0, maxval=1.0)
+        return brax_base.State(pipeline_state=(pos, target), obs=self._obs(pos, target), reward=jnp.zeros(()),
+                               done=jnp.zeros(()), metrics={"distance": jnp.linalg.norm(target - pos)})
+
+    def step(self, state, action):
+        pos, target = state.pipeline_state
+        pos = pos + 0.1 * jnp.clip(action, -1.0, 1.0)
+        dist = jnp.linalg.norm(target - pos)
+        return state.replace(pipeline_state=(pos, target), obs=self._obs(pos, target), reward=-dist,
+                             metrics={"distance": dist})
+
+    @staticmethod
+    def _obs(pos, target):
+        return jnp.concatenate([pos, target - pos])
+
+    @property
+    def observation_size(self):
+        return 4
+
+    @property
+    def action_size(self):
+        return 2
+
+    @property
+    def backend(self):
+        return "none"
+
+
 def test_same_updates_as_brax_ppo_train():
-    """Same config and seed through ``ppo_jit.train`` and ``brax ... ppo.train``: the same networks, resets and
-    unrolls, so the same params and loss metrics after 2 PPO updates (float32 rounding only: the two compile
-    different programs). Reach, 8 envs, 2 substeps, unrolls of 5."""
+    """Same settings and seed through ``ppo_jit.train`` and ``brax ... ppo.train``: the same networks, resets and
+    unrolls, so the same params and loss metrics after 4 PPO updates (float32 rounding only: the two compile
+    different programs). 16 point masses, unrolls of 5, 2 minibatches, 2 passes, observation normalisation."""
     _brax_compat.install()
     from brax.training.agents.ppo import train as brax_ppo
 
     cfg = config_lib.build_config(
-        "reach_tiny", num_envs=8, num_timesteps=160, num_evals=2, env_overrides={"substeps": 2},
-        ppo_overrides={"batch_size": 8, "num_minibatches": 2, "num_updates_per_batch": 2, "unroll_length": 5})
-    env = config_lib.make_env(cfg["task"], **cfg["env"])
+        "reach_tiny", num_envs=16, num_timesteps=640, num_evals=2,
+        ppo_overrides={"batch_size": 16, "num_minibatches": 2, "num_updates_per_batch": 2, "unroll_length": 5})
+    env = PointMass()
     kw = {k: v for k, v in cfg["ppo"].items() if k != "num_eval_envs"}
     assert ppo_jit.supports(kw) is None
     common = dict(environment=env, episode_length=cfg["episode_length"], wrap_env_fn=envs.wrap_for_training,
@@ -30,7 +65,7 @@ def test_same_updates_as_brax_ppo_train():
                                     on_first_update=firsts.append)
     _, p_brax, m_brax = brax_ppo.train(**common, policy_params_fn=lambda s, mp, p: seen["brax"].append(s),
                                        run_evals=False, num_eval_envs=1)
-    assert seen["jit"] == seen["brax"] == [0, 160], seen
+    assert seen["jit"] == seen["brax"] == [0, 640], seen
     assert len(firsts) == 1 and set(firsts[0]) == {"traced_s", "init_s", "rollout_compiled_s", "learn_compiled_s",
                                                     "first_update_s"}, firsts
     assert 0 < firsts[0]["traced_s"] < firsts[0]["first_update_s"] and max(firsts[0].values()) == firsts[0][
