@@ -311,7 +311,7 @@ def main(argv=None) -> int:
                     help="compile the evaluation before the PPO training step instead of beside it (the step-0 "
                          "eval then runs before the first training chunk)")
     tr.add_argument("--trainer", default="auto", choices=("auto", "jit", "brax"),
-                    help="Brax's PPO as this package's two jitted programs on one device (jit: shorter compiles) "
+                    help="Brax's PPO as this package's jitted programs on one device (jit: shorter compiles) "
                          "or brax's ppo.train (several devices, --randomize); auto (default): jit where it runs")
     tr.add_argument("--fast-compile", action="store_true",
                     help="faster compiles of the training program's nested scans, ~5%% slower steps: disables "
