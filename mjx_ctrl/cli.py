@@ -220,14 +220,13 @@ def _train(args) -> int:
         return 2
     if cfg is None:
         return 2
-    if args.trainer == "jit":
-        from mjx_ctrl.training import ppo_jit
+    from mjx_ctrl.training import ppo
 
-        why = ppo_jit.supports({k: v for k, v in cfg["ppo"].items() if k != "num_eval_envs"},
-                               len(train.local_devices(cfg.get("devices"))), randomized=cfg.get("randomize"))
-        if why:
-            print(f"mjx-ctrl train: --trainer jit cannot run this configuration ({why})", file=sys.stderr)
-            return 2
+    try:
+        ppo.uses_jit_trainer(cfg, args.trainer)
+    except ValueError as e:
+        print(f"mjx-ctrl train: --{e}", file=sys.stderr)
+        return 2
     limit = args.time_limit * 60.0 if args.time_limit else None
     result = train.train(cfg["preset"], args.out, config=cfg, video=not args.no_video, time_limit_s=limit,
                          resume=args.resume, overlap_compile=not args.serial_compile, trainer=args.trainer)

@@ -1,4 +1,4 @@
-"""``mjx_ctrl.training.ppo_jit``: Brax's PPO as two jitted programs gives Brax's own updates, and says where it
+"""``mjx_ctrl.training.ppo_jit``: Brax's PPO as jitted programs gives Brax's own updates, and says where it
 cannot run. (That it learns is ``test_envs.py::test_tiny_ppo_reach_learns``: the CLI's default trainer.)"""
 
 import jax

@@ -1,6 +1,6 @@
 """PPO on a task preset, with this package's evals, checkpoints after every eval, time limit and resume.
 
-The PPO is Brax's: on one device its algorithm run as :mod:`mjx_ctrl.training.ppo_jit`'s two jitted programs
+The PPO is Brax's: on one device its algorithm run as :mod:`mjx_ctrl.training.ppo_jit`'s jitted programs
 (shorter compiles), else (several devices, domain randomization, a Brax-only setting) ``ppo.train`` itself.
 
 jax >= 0.10 removed ``jax.device_put_replicated``, which brax 0.14.2's ``ppo.train`` calls; importing this
@@ -46,6 +46,20 @@ def _printer(t0: float):
               f"  train sps {sps:,.0f}", flush=True)
 
     return show
+
+
+def uses_jit_trainer(cfg: Dict[str, Any], trainer: str = "auto") -> bool:
+    """Whether :func:`train` runs ``cfg`` on :mod:`~mjx_ctrl.training.ppo_jit` (else Brax's ``ppo.train``) for
+    ``trainer`` ``"auto"``, ``"jit"`` or ``"brax"``; ValueError naming the field for another ``trainer`` or
+    for ``"jit"`` where it cannot run (``ppo_jit.supports``)."""
+    if trainer not in ("auto", "jit", "brax"):
+        raise ValueError(f"trainer: must be 'auto', 'jit' or 'brax', got {trainer!r}")
+    ppo_kw = {k: v for k, v in cfg["ppo"].items() if k != "num_eval_envs"}
+    n_devices = len(config_lib.local_devices(cfg.get("devices")))
+    why_not = ppo_jit.supports(ppo_kw, n_devices, randomized=bool(cfg.get("randomize")))
+    if trainer == "jit" and why_not:
+        raise ValueError(f"trainer: 'jit' cannot run this configuration ({why_not})")
+    return trainer == "jit" or (trainer == "auto" and why_not is None)
 
 
 def train(
@@ -97,6 +111,7 @@ def train(
     cfg = config if config is not None else config_lib.build_config(task_or_preset, **config_kwargs)
     devices = config_lib.local_devices(cfg.get("devices"))
     config_lib.check_devices(cfg, len(devices))
+    use_jit = uses_jit_trainer(cfg, trainer)
     restore, step0, time0, history = None, 0, 0.0, []
     if resume is not None:
         cfg = dict(cfg)
@@ -107,12 +122,6 @@ def train(
     ppo_kw = dict(cfg["ppo"])
     num_eval_envs = int(ppo_kw.pop("num_eval_envs", 128))
     randomization_fn = envs.make_randomization_fn() if cfg.get("randomize") else None
-    if trainer not in ("auto", "jit", "brax"):
-        raise ValueError(f"trainer: must be 'auto', 'jit' or 'brax', got {trainer!r}")
-    why_not = ppo_jit.supports(ppo_kw, len(devices), randomized=randomization_fn is not None)
-    if trainer == "jit" and why_not:
-        raise ValueError(f"trainer: 'jit' cannot run this configuration ({why_not})")
-    use_jit = trainer == "jit" or (trainer == "auto" and why_not is None)
     t0 = time.time()
     shower = _printer(t0 - time0) if progress == "print" else progress
     evaluator: Dict[str, Any] = {}
@@ -202,12 +211,13 @@ def train(
     notes = [f"trainer: {'jit (mjx_ctrl.training.ppo_jit)' if use_jit else 'brax (ppo.train)'}"]
 
     def first_update(times):  # ppo_jit: the first PPO update has run
-        notes.append("first PPO update: " + ", ".join(f"{k[:-2].replace('_', ' ')} at {v:.1f} s"
-                                                     for k, v in sorted(times.items(), key=lambda kv: kv[1])))
+        phases = ", ".join(f"{k[:-2].replace('_', ' ')} at {v:.1f} s"
+                           for k, v in sorted(times.items(), key=lambda kv: kv[1]))
+        notes.append("first PPO update: " + phases)
         if progress == "print":
             status.get("s") and status["s"].stop()
-            print(f"[{time.time() - t0 + time0:7.1f} s] first PPO update done ({notes[-1][18:]} after "
-                  f"training began)", flush=True)
+            print(f"[{time.time() - t0 + time0:7.1f} s] first PPO update done ({phases} after training began)",
+                  flush=True)
             begin("training to the first eval")
 
     common = dict(environment=env, episode_length=cfg["episode_length"], wrap_env_fn=envs.wrap_for_training,

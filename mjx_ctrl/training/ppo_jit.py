@@ -1,4 +1,4 @@
-"""PPO on one device as jitted programs (init, rollout, learn) compiled side by side: a short wait to the first update.
+"""PPO on one device as jitted programs (init, rollout, learn) compiled side by side, for an early first update.
 
 The algorithm, its settings and its random keys are those of ``brax.training.agents.ppo.train`` on one device
 (Brax's networks, PPO loss with GAE, Welford observation statistics, Adam with global-norm clipping): the same
@@ -25,7 +25,7 @@ from __future__ import annotations
 import functools
 import threading
 import time
-from typing import Any, Callable, Dict, NamedTuple, Optional, Tuple
+from typing import Any, Callable, Dict, NamedTuple, Optional
 
 import jax
 import jax.numpy as jnp
@@ -82,7 +82,11 @@ def supports(ppo_kwargs: Dict[str, Any], n_devices: int = 1, randomized: bool = 
 
 def _strong(tree):
     """Leaves without weak types (inside jit), so the update compiles once for every call."""
-    return jax.tree.map(lambda x: jnp.asarray(x).astype(jnp.asarray(x).dtype), tree)
+    def strip(x):
+        x = jnp.asarray(x)
+        return x.astype(x.dtype)
+
+    return jax.tree.map(strip, tree)
 
 
 def build(
@@ -107,8 +111,8 @@ def build(
     max_grad_norm: Optional[float] = None,
     normalize_advantage: bool = True,
     vf_loss_coefficient: float = 0.5,
-) -> Tuple[Programs, Any]:
-    """The jitted programs of a run and the wrapped training env (``wrap_env_fn(env, episode_length, action_repeat)``)."""
+) -> Programs:
+    """The jitted programs of a run on ``wrap_env_fn(env, episode_length, action_repeat)``."""
     import optax
     from brax.training import acting
     from brax.training.acme import running_statistics, specs
@@ -195,7 +199,7 @@ def build(
                         learn=jax.jit(learn, donate_argnums=(0, 1)), epoch_key=jax.jit(epoch_key),
                         make_policy=make_policy,
                         env_steps_per_update=batch_size * unroll_length * num_minibatches * action_repeat)
-    return programs, wenv
+    return programs
 
 
 def _params(state: TrainingState):
@@ -232,7 +236,7 @@ def train(
     ``policy_params_fn``). Returns ``(make_policy, params, metrics)``.
     """
     t_start = time.time()
-    programs, _ = build(environment, network_factory, num_envs=num_envs, episode_length=episode_length,
+    programs = build(environment, network_factory, num_envs=num_envs, episode_length=episode_length,
                         wrap_env_fn=wrap_env_fn, learning_rate=learning_rate, **ppo_kwargs)
     per_update = programs.env_steps_per_update
     intervals = max(num_evals - 1, 1)
