@@ -66,8 +66,9 @@ def test_same_updates_as_brax_ppo_train():
     _, p_brax, m_brax = brax_ppo.train(**common, policy_params_fn=lambda s, mp, p: seen["brax"].append(s),
                                        run_evals=False, num_eval_envs=1)
     assert seen["jit"] == seen["brax"] == [0, 640], seen
-    assert len(firsts) == 1 and set(firsts[0]) == {"traced_s", "init_s", "rollout_compiled_s", "learn_compiled_s",
-                                                    "first_update_s"}, firsts
+    assert len(firsts) == 1 and set(firsts[0]) == {"traced_s", "init_compiled_s", "init_s", "rollout_compiled_s",
+                                                    "learn_compiled_s", "first_update_s"}, firsts
+    assert firsts[0]["init_compiled_s"] < firsts[0]["init_s"], firsts
     assert 0 < firsts[0]["traced_s"] < firsts[0]["first_update_s"] and max(firsts[0].values()) == firsts[0][
         "first_update_s"], firsts
     assert jax.tree.structure(p_jit) == jax.tree.structure(p_brax)

@@ -11,9 +11,9 @@ is how it is compiled:
   learning (``num_updates_per_batch`` passes over the minibatches), their inputs donated, called once per
   update from Python (Brax ``pmap``s a ``scan`` of whole updates between evals: on jax >= 0.10 a ``shard_map``
   whose trace alone takes seconds);
-- both are traced from the init's abstract output and compiled in threads, beside each other and beside the
-  init's compile and run (XLA releases the GIL); the caller's step-0 ``policy_params_fn`` may compile its
-  evaluation beside them too.
+- the init compiles in a thread while the rollout and learn are traced from its abstract output, then those
+  two compile in threads beside it and beside each other (XLA releases the GIL); the init runs once compiled;
+  the caller's step-0 ``policy_params_fn`` may compile its evaluation beside the update's compiles.
 
 :func:`train` takes the subset of ``ppo.train``'s arguments listed in :data:`SUPPORTED` and returns what it
 returns, ``(make_policy, (normalizer, policy, value) params, metrics)``; :func:`supports` says whether a
@@ -231,9 +231,9 @@ def train(
 
     ``restore_params``: ``(normalizer, policy, value)`` params to start from. ``on_first_update(times)``: called
     once the first PPO update has run, with seconds since this call began: ``first_update_s``, ``traced_s``
-    (rollout and learn traced and lowered), ``init_s`` (init + reset compiled and run), ``rollout_compiled_s``,
-    ``learn_compiled_s`` (each compile finished; they run in threads beside the init and the caller's step-0
-    ``policy_params_fn``). Returns ``(make_policy, params, metrics)``.
+    (rollout and learn traced and lowered), ``init_compiled_s``, ``init_s`` (init + reset run),
+    ``rollout_compiled_s``, ``learn_compiled_s`` (each compile finished; the three compile in threads, beside
+    each other, the tracing and the caller's step-0 ``policy_params_fn``). Returns ``(make_policy, params, metrics)``.
     """
     t_start = time.time()
     programs = build(environment, network_factory, num_envs=num_envs, episode_length=episode_length,
@@ -257,15 +257,21 @@ def train(
         th.start()
         return th
 
+    # the init compiles first, the rollout and learn are traced from its abstract output meanwhile and compile
+    # beside it (XLA releases the GIL)
+    init_thread = compile_in_thread("init", programs.init.lower(key))
     threads = []
-    if num_timesteps > 0:  # trace from abstract values, compile beside the init (XLA releases the GIL)
+    if num_timesteps > 0:
         s_shape, e_shape, k_shape = jax.eval_shape(programs.init, key)
         k_shape = jax.eval_shape(programs.epoch_key, k_shape)[1]
         threads.append(compile_in_thread("rollout", programs.rollout.lower(s_shape, e_shape, k_shape)))
         _, d_shape, ks_shape, _ = jax.eval_shape(programs.rollout, s_shape, e_shape, k_shape)
         threads.append(compile_in_thread("learn", programs.learn.lower(s_shape, d_shape, ks_shape)))
         times["traced_s"] = time.time() - t_start
-    state, env_state, local_key = programs.init(key)
+    init_thread.join()
+    if "error" in compiled:
+        raise compiled["error"]
+    state, env_state, local_key = compiled["init"](key)
     if restore_params is not None:
         norm, policy, value = restore_params
         state = state._replace(normalizer_params=norm, params=state.params.replace(policy=policy, value=value))
