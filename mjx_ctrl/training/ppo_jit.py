@@ -8,9 +8,9 @@ is how it is compiled:
 - the network, optimiser and normaliser init and the env reset are one jitted program (Brax runs the init
   outside ``jit``: ~115 one-op programs, each compiled for the device);
 - one PPO update is two jitted programs, the rollout (``batch_size * num_minibatches`` env steps) and the
-  learning (``num_updates_per_batch`` passes over the minibatches), their inputs donated, called once per
-  update from Python (Brax ``pmap``s a ``scan`` of whole updates between evals: on jax >= 0.10 a ``shard_map``
-  whose trace alone takes seconds);
+  learning (``num_updates_per_batch`` passes over the minibatches), each donating the state it replaces,
+  called once per update from Python (Brax ``pmap``s a ``scan`` of whole updates between evals: on
+  jax >= 0.10 a ``shard_map`` whose trace alone takes seconds);
 - the init compiles in a thread while the rollout and learn are traced from its abstract output, then those
   two compile in threads beside it and beside each other (XLA releases the GIL); the init runs once compiled;
   the caller's step-0 ``policy_params_fn`` may compile its evaluation beside the update's compiles.
@@ -56,7 +56,8 @@ class Programs(NamedTuple):
     ``rollout(state, env_state, key) -> (env_state, data, key_sgd, next_key)``: ``batch_size *
     num_minibatches / num_envs`` unrolls of ``unroll_length`` steps of every env (donates ``env_state``);
     ``learn(state, data, key_sgd) -> (state, metrics)``: the observation statistics, then
-    ``num_updates_per_batch`` passes of Adam over the shuffled minibatches (donates ``state`` and ``data``).
+    ``num_updates_per_batch`` passes of Adam over the shuffled minibatches (donates ``state``;
+    ``data`` has no output of its shapes to be reused for).
     ``epoch_key(local_key) -> (local_key, key)``: the key an eval interval starts from.
     """
 
@@ -196,7 +197,7 @@ def build(
         return local_key, jax.random.split(epoch, 1)[0]  # Brax splits per device; device 0's
 
     programs = Programs(init=jax.jit(init), rollout=jax.jit(rollout, donate_argnums=1),
-                        learn=jax.jit(learn, donate_argnums=(0, 1)), epoch_key=jax.jit(epoch_key),
+                        learn=jax.jit(learn, donate_argnums=0), epoch_key=jax.jit(epoch_key),
                         make_policy=make_policy,
                         env_steps_per_update=batch_size * unroll_length * num_minibatches * action_repeat)
     return programs
