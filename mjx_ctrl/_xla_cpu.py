@@ -108,10 +108,12 @@ def configure() -> None:
         try:
             from jax._src import xla_bridge
 
-            started = bool(getattr(xla_bridge, "_backends", {}))
+            backends = set(getattr(xla_bridge, "_backends", {}))
         except Exception:  # pragma: no cover - private API moved
-            started = True
-        if started:
+            backends = {"cpu"}
+        if backends - {"cpu"}:  # jax runs on a GPU here: these XLA:CPU flags do not matter
+            return
+        if backends:
             warnings.warn(
                 "jax was initialised before mjx_ctrl: XLA:CPU may be slow for MJX; set "
                 f"XLA_FLAGS='{' '.join(add)}'",

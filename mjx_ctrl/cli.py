@@ -156,6 +156,23 @@ def _fast_compile() -> None:
     os.environ["XLA_FLAGS"] = flags.strip()
 
 
+_GPU_GEMM_FLAG = "--xla_gpu_enable_triton_gemm=false"
+
+
+def _gpu_compile(args) -> None:
+    """XLA:GPU's matmuls on cuBLAS rather than Triton-generated kernels, unless ``--triton-gemm`` or ``XLA_FLAGS``
+    sets ``xla_gpu_enable_triton_gemm``; must run before jax's first computation. No effect on CPUs.
+
+    Triton's gemm fusions are autotuned when a program compiles, the PPO learner's most of all: one H100,
+    jax 0.11.2, Reach on Warp, 4,096 envs, jax's cache off: the first PPO update 12.0-14.0 s after the training
+    line instead of 19.7-21.9 s, the same 158-160k env steps/s while training
+    (``benchmarks/results/train_reach_gpu_flags_h100_1224/``).
+    """
+    flags = os.environ.get("XLA_FLAGS", "")
+    if not getattr(args, "triton_gemm", False) and "xla_gpu_enable_triton_gemm" not in flags:
+        os.environ["XLA_FLAGS"] = (flags + " " + _GPU_GEMM_FLAG).strip()
+
+
 def _compile_cache(args) -> None:
     """JAX's persistent compilation cache (``mjx_ctrl.enable_compilation_cache``) unless ``--no-cache``: a
     repeated run, or ``evaluate`` after ``train`` with the same settings, loads its compiled programs."""
@@ -206,6 +223,7 @@ def _train_config(args, train):
 def _train(args) -> int:
     if args.fast_compile:
         _fast_compile()
+    _gpu_compile(args)
     _compile_cache(args)
     if args.x64:
         import jax
@@ -241,6 +259,7 @@ def _train(args) -> int:
 def _evaluate(args) -> int:
     if args.fast_compile:
         _fast_compile()
+    _gpu_compile(args)
     _compile_cache(args)
     import json
 
@@ -259,6 +278,12 @@ def _evaluate(args) -> int:
                                           os.path.join(args.dir, "rollout.gif"), seed=args.seed)
         print(note)
     return 0
+
+
+def _gpu_args(p) -> None:
+    p.add_argument("--triton-gemm", action="store_true",
+                   help="GPU: keep XLA's Triton matmul kernels (autotuned at compile time; default: cuBLAS's, "
+                        "shorter compiles at the same training speed)")
 
 
 def _cache_args(p) -> None:
@@ -316,6 +341,7 @@ def main(argv=None) -> int:
                     help="faster compiles of the training program's nested scans, ~5%% slower steps: disables "
                          "XLA's simplify-while-loops pass and LLVM's expensive passes (a 4-policy-step rollout "
                          "of 1024 Panda arms on a 2-core CPU: compile 174 -> 46 s)")
+    _gpu_args(tr)
     _cache_args(tr)
     ev = sub.add_parser("evaluate", help="success rate and return of a saved run")
     ev.add_argument("dir")
@@ -327,6 +353,7 @@ def main(argv=None) -> int:
     ev.add_argument("--json", action="store_true", help="also print the numbers as JSON")
     ev.add_argument("--video", action="store_true", help="also render one episode to DIR/rollout.gif")
     ev.add_argument("--fast-compile", action="store_true")
+    _gpu_args(ev)
     _cache_args(ev)
     args = p.parse_args(argv)
     if args.cmd == "demo":

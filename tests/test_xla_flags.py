@@ -107,3 +107,40 @@ def test_cli_fast_compile_disables_simplify_while_loops(monkeypatch):
     flags = os.environ["XLA_FLAGS"].split()
     assert "--xla_disable_hlo_passes=gather_expander,simplify-while-loops" in flags
     assert "--xla_llvm_disable_expensive_passes=true" in flags and len(flags) == 2
+
+
+@pytest.mark.parametrize("flags, triton, expect", [
+    ("", False, "--xla_gpu_enable_triton_gemm=false"),
+    ("--a=1", False, "--a=1 --xla_gpu_enable_triton_gemm=false"),
+    ("--xla_gpu_enable_triton_gemm=true", False, "--xla_gpu_enable_triton_gemm=true"),  # the user's choice
+    ("--a=1", True, "--a=1"),  # --triton-gemm
+])
+def test_cli_gpu_matmuls_on_cublas_unless_asked(monkeypatch, capsys, flags, triton, expect):
+    import argparse
+
+    from mjx_ctrl import cli
+
+    monkeypatch.setenv("XLA_FLAGS", flags)
+    cli._gpu_compile(argparse.Namespace(triton_gemm=triton))
+    assert os.environ["XLA_FLAGS"] == expect
+    for cmd in ("train", "evaluate"):  # both commands have the option (evaluate reuses train's cached programs)
+        with pytest.raises(SystemExit):
+            cli.main([cmd, "--help"])
+        assert "--triton-gemm" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("backends, warns", [({"cpu"}, True), ({"cpu", "cuda"}, False)])
+def test_late_import_warns_only_where_jax_runs_on_the_cpu(monkeypatch, backends, warns):
+    import warnings
+
+    from jax._src import xla_bridge
+
+    monkeypatch.setenv("JAX_PLATFORMS", "cpu")
+    monkeypatch.setenv("XLA_FLAGS", "")
+    monkeypatch.delenv("MJX_CTRL_KEEP_XLA_FLAGS", raising=False)
+    monkeypatch.setattr(xla_bridge, "_backends", {b: object() for b in backends})
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        _xla_cpu.configure()
+    assert any("initialised before mjx_ctrl" in str(w.message) for w in seen) == warns, seen
+    assert os.environ["XLA_FLAGS"] == ""  # too late to take effect: not set
