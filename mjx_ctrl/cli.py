@@ -160,8 +160,9 @@ _GPU_GEMM_FLAG = "--xla_gpu_enable_triton_gemm=false"
 
 
 def _gpu_compile(args) -> None:
-    """XLA:GPU's matmuls on cuBLAS rather than Triton-generated kernels, unless ``--triton-gemm`` or ``XLA_FLAGS``
-    sets ``xla_gpu_enable_triton_gemm``; must run before jax's first computation. No effect on CPUs.
+    """XLA:GPU's matmuls on cuBLAS rather than Triton-generated kernels, unless ``--triton-gemm`` or
+    ``XLA_FLAGS`` sets ``xla_gpu_enable_triton_gemm``; must run before jax's first computation. XLA:CPU
+    ignores the flag. train and evaluate set it alike, so evaluate finds train's cached programs.
 
     Triton's gemm fusions are autotuned when a program compiles, the PPO learner's most of all: one H100,
     jax 0.11.2, Reach on Warp, 4,096 envs, jax's cache off: the first PPO update 12.0-14.0 s after the training

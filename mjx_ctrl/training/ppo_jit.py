@@ -234,7 +234,8 @@ def train(
     once the first PPO update has run, with seconds since this call began: ``first_update_s``, ``traced_s``
     (rollout and learn traced and lowered), ``init_compiled_s``, ``init_s`` (init + reset run),
     ``rollout_compiled_s``, ``learn_compiled_s`` (each compile finished; the three compile in threads, beside
-    each other, the tracing and the caller's step-0 ``policy_params_fn``). Returns ``(make_policy, params, metrics)``.
+    each other, the tracing and the caller's step-0 ``policy_params_fn``).
+    Returns ``(make_policy, params, metrics)``.
     """
     t_start = time.time()
     programs = build(environment, network_factory, num_envs=num_envs, episode_length=episode_length,
