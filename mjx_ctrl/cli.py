@@ -170,7 +170,7 @@ def _gpu_compile(args) -> None:
     (``benchmarks/results/train_reach_gpu_flags_h100_1224/``).
     """
     flags = os.environ.get("XLA_FLAGS", "")
-    if not getattr(args, "triton_gemm", False) and "xla_gpu_enable_triton_gemm" not in flags:
+    if not args.triton_gemm and "xla_gpu_enable_triton_gemm" not in flags:
         os.environ["XLA_FLAGS"] = (flags + " " + _GPU_GEMM_FLAG).strip()
 
 

@@ -239,7 +239,7 @@ def train(
     """
     t_start = time.time()
     programs = build(environment, network_factory, num_envs=num_envs, episode_length=episode_length,
-                        wrap_env_fn=wrap_env_fn, learning_rate=learning_rate, **ppo_kwargs)
+                     wrap_env_fn=wrap_env_fn, learning_rate=learning_rate, **ppo_kwargs)
     per_update = programs.env_steps_per_update
     intervals = max(num_evals - 1, 1)
     updates_per_interval = int(np.ceil(num_timesteps / (intervals * per_update)))
@@ -259,6 +259,12 @@ def train(
         th.start()
         return th
 
+    def join(*threads):
+        for th in threads:
+            th.join()
+        if "error" in compiled:
+            raise compiled["error"]
+
     # the init compiles first, the rollout and learn are traced from its abstract output meanwhile and compile
     # beside it (XLA releases the GIL)
     init_thread = compile_in_thread("init", programs.init.lower(key))
@@ -270,9 +276,7 @@ def train(
         _, d_shape, ks_shape, _ = jax.eval_shape(programs.rollout, s_shape, e_shape, k_shape)
         threads.append(compile_in_thread("learn", programs.learn.lower(s_shape, d_shape, ks_shape)))
         times["traced_s"] = time.time() - t_start
-    init_thread.join()
-    if "error" in compiled:
-        raise compiled["error"]
+    join(init_thread)
     state, env_state, local_key = compiled["init"](key)
     if restore_params is not None:
         norm, policy, value = restore_params
@@ -284,10 +288,7 @@ def train(
     if num_timesteps == 0:
         return programs.make_policy, params, {}
     policy_params_fn(0, programs.make_policy, params)
-    for th in threads:
-        th.join()
-    if "error" in compiled:
-        raise compiled["error"]
+    join(*threads)
     rollout, learn = compiled["rollout"], compiled["learn"]
     step, walltime, metrics = 0, 0.0, {}
     for _ in range(intervals):
