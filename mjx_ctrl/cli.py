@@ -165,9 +165,9 @@ def _gpu_compile(args) -> None:
     ignores the flag. train and evaluate set it alike, so evaluate finds train's cached programs.
 
     Triton's gemm fusions are autotuned when a program compiles, the PPO learner's most of all: one H100,
-    jax 0.11.2, Reach on Warp, 4,096 envs, jax's cache off: the first PPO update 12.0-14.0 s after the training
-    line instead of 19.7-21.9 s, the same 158-160k env steps/s while training
-    (``benchmarks/results/train_reach_gpu_flags_h100_1224/``).
+    jax 0.11.2, Reach on Warp, 4,096 envs from its own reset states, jax's cache off: the first PPO update
+    12.0-14.0 s after the training line instead of 19.7-21.9 s, the same 158-160k env steps/s while
+    training (``benchmarks/results/train_reach_gpu_flags_h100_1224/``).
     """
     flags = os.environ.get("XLA_FLAGS", "")
     if not args.triton_gemm and "xla_gpu_enable_triton_gemm" not in flags:
