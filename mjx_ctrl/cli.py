@@ -192,6 +192,23 @@ def _env_overrides(args):
     return kw or None
 
 
+def _default_impl(args):
+    """``--impl`` when not given: MJX-Warp for a new run where jax's default backend is a GPU and the
+    ``[warp]`` extra is installed (on one H200, Reach's first PPO update ~10 s after the training line
+    against ~69 s on MJX-JAX, whose physics XLA:GPU compiles; README "Physics backends"), unless
+    ``--randomize`` or ``--x64`` (MJX-JAX only); otherwise None (the preset's, MJX-JAX). A resumed run keeps
+    its own."""
+    if args.impl is not None or args.resume or args.randomize or getattr(args, "x64", False):
+        return args.impl
+    from mjx_ctrl import mjwarp
+
+    if not mjwarp.installed():
+        return None
+    import jax
+
+    return "warp" if jax.default_backend() == "gpu" else None
+
+
 def _train_config(args, train):
     """The run config of ``mjx-ctrl train`` (None after printing why the arguments do not fit)."""
     name = args.preset or args.task
@@ -211,7 +228,7 @@ def _train_config(args, train):
     cfg = train.build_config(
         name, controller=args.controller, impedance=args.impedance, robot=args.robot, num_envs=args.num_envs,
         num_timesteps=args.timesteps, num_evals=args.num_evals, seed=args.seed, randomize=args.randomize,
-        env_overrides=env_overrides, devices=args.devices, impl=args.impl,
+        env_overrides=env_overrides, devices=args.devices, impl=_default_impl(args),
     )
     if cfg["task"] != args.task:
         print(f"preset {name!r} is a {cfg['task']} preset, not {args.task}", file=sys.stderr)
@@ -294,7 +311,7 @@ def _cache_args(p) -> None:
     p.add_argument("--no-cache", action="store_true", help="no persistent compilation cache")
 
 
-def main(argv=None) -> int:
+def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="mjx-ctrl", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="cmd", required=True)
     demo = sub.add_parser("demo", help="many Panda arms reaching random targets with OSC_POSE")
@@ -324,7 +341,8 @@ def main(argv=None) -> int:
                     help="train on the first N local devices (default: all; num_envs must be a multiple of N)")
     tr.add_argument("--randomize", action="store_true", help="domain randomization (masses, damping, kp)")
     tr.add_argument("--impl", default=None, choices=("jax", "warp"),
-                    help="physics backend: MJX-JAX (default) or MJX-Warp (NVIDIA GPUs; pip install 'mjx_ctrl[warp]')")
+                    help="physics backend: MJX-JAX or MJX-Warp (NVIDIA GPUs; pip install 'mjx_ctrl[warp]'); "
+                         "default Warp on a GPU with the warp extra (not with --randomize or --x64), else JAX")
     tr.add_argument("--out", required=True, help="run directory")
     tr.add_argument("--resume", default=None, metavar="DIR",
                     help="continue from a saved run's params (its env settings; --timesteps counts new steps)")
@@ -356,7 +374,11 @@ def main(argv=None) -> int:
     ev.add_argument("--fast-compile", action="store_true")
     _gpu_args(ev)
     _cache_args(ev)
-    args = p.parse_args(argv)
+    return p
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
     if args.cmd == "demo":
         return _demo(args)
     if args.cmd == "train":

@@ -129,8 +129,13 @@ def shard(tree: Any, msh: Mesh, field: str = "batch") -> Any:
 
 
 def replicate(tree: Any, msh: Mesh) -> Any:
-    """``tree`` copied whole onto every device of the mesh."""
-    return jax.device_put(tree, NamedSharding(msh, PartitionSpec()))
+    """``tree`` copied whole onto every device of the mesh (``ShapeDtypeStruct`` leaves: given that sharding,
+    for compiling ahead of the arrays)."""
+    s = NamedSharding(msh, PartitionSpec())
+    if not any(isinstance(x, jax.ShapeDtypeStruct) for x in jax.tree.leaves(tree)):
+        return jax.device_put(tree, s)
+    return jax.tree.map(lambda x: jax.ShapeDtypeStruct(x.shape, x.dtype, sharding=s, weak_type=x.weak_type)
+                        if isinstance(x, jax.ShapeDtypeStruct) else jax.device_put(x, s), tree)
 
 
 def _shard_map(fn: Callable, msh: Mesh, in_specs: tuple) -> Callable:

@@ -289,6 +289,42 @@ def test_train_config_sizes_warp_for_the_batch():
     assert train.build_config("reach_tiny", impl="warp", env_overrides={"worlds": 1000})["env"]["worlds"] == 1000
 
 
+@pytest.mark.parametrize("backend, installed, extra, expect", [
+    ("cpu", True, [], None), ("gpu", True, [], "warp"), ("gpu", False, [], None),
+    ("gpu", True, ["--randomize"], None), ("gpu", True, ["--x64"], None), ("gpu", True, ["--impl", "jax"], "jax"),
+    ("cpu", True, ["--impl", "warp"], "warp"), ("gpu", True, ["--resume", "runs/x"], None)])
+def test_cli_trains_on_warp_by_default_on_a_gpu(monkeypatch, backend, installed, extra, expect):
+    """``mjx-ctrl train``'s physics when ``--impl`` is not given: MJX-Warp on a GPU with warp installed,
+    except with --randomize / --x64 (JAX only) or --resume (the run's own); what --impl says otherwise.
+    The backend and the installation are what varies here (this machine has one of each)."""
+    from mjx_ctrl import cli
+
+    monkeypatch.setattr(jax, "default_backend", lambda: backend)
+    monkeypatch.setattr(mjwarp, "installed", lambda: installed)
+    args = cli._parser().parse_args(["train", "reach", "--out", "runs/y", *extra])
+    assert cli._default_impl(args) == expect
+
+
+def test_a_warp_run_loads_on_jax_where_warp_is_missing(tmp_path, monkeypatch):
+    """A run trained on MJX-Warp (the CLI's default on a GPU) loads where warp-lang is not installed: on
+    MJX-JAX, without the Warp capacities, with a warning naming the run; with warp installed it keeps Warp."""
+    from mjx_ctrl import train
+    from mjx_ctrl.training import runs
+
+    cfg = train.build_config("reach_tiny", impl="warp", num_envs=8)
+    env = train.make_env(cfg["task"], **{k: v for k, v in cfg["env"].items() if k not in ("impl", "worlds")})
+    nets = train.network_factory(cfg["network"])(env.observation_size, env.action_size)
+    keys = jax.random.split(jax.random.PRNGKey(0))
+    params = (None, nets.policy_network.init(keys[0]), nets.value_network.init(keys[1]))
+    runs.save_checkpoint(str(tmp_path), cfg, params, [])
+    monkeypatch.setattr(mjwarp, "installed", lambda: False)
+    with pytest.warns(UserWarning, match="trained on MJX-Warp; warp-lang is not installed"):
+        env2, cfg2, _, _ = runs.load_run(str(tmp_path))
+    assert env2.impl == "jax" and "worlds" not in cfg2["env"] and getattr(env2, "worlds", None) is None
+    monkeypatch.setattr(mjwarp, "installed", lambda: True)
+    assert runs.load_run(str(tmp_path))[0].impl == "warp"
+
+
 def test_tree_where_keeps_all_world_buffers():
     """``mjwarp.tree_where``: per-env ``where`` on leaves with the batch axis; Warp's all-worlds fields (by
     name), scalars and leaves of another leading size come from ``old``."""

@@ -60,17 +60,25 @@ def test_same_updates_as_brax_ppo_train():
     assert ppo_jit.supports(kw) is None
     common = dict(environment=env, episode_length=cfg["episode_length"], wrap_env_fn=envs.wrap_for_training,
                   network_factory=config_lib.network_factory(cfg["network"]), **kw)
-    seen, firsts = {"jit": [], "brax": []}, []
+    seen, firsts, evals = {"jit": [], "brax": []}, [], []
+
+    def eval_compile(make_policy, params):  # the caller's eval program, compiled beside the update's
+        assert all(isinstance(x, jax.ShapeDtypeStruct) for x in jax.tree.leaves(params))
+        obs = jax.ShapeDtypeStruct((4, env.observation_size), jnp.float32)
+        act = jax.jit(lambda p, o, k: make_policy(p, deterministic=True)(o, k)[0])
+        evals.append(act.lower(params, obs, jax.random.PRNGKey(0)).compile())
+
     _, p_jit, m_jit = ppo_jit.train(**common, policy_params_fn=lambda s, mp, p: seen["jit"].append(s),
-                                    on_first_update=firsts.append)
+                                    on_first_update=firsts.append, eval_compile_fn=eval_compile)
     _, p_brax, m_brax = brax_ppo.train(**common, policy_params_fn=lambda s, mp, p: seen["brax"].append(s),
                                        run_evals=False, num_eval_envs=1)
     assert seen["jit"] == seen["brax"] == [0, 640], seen
-    assert len(firsts) == 1 and set(firsts[0]) == {"traced_s", "init_compiled_s", "init_s", "rollout_compiled_s",
-                                                    "learn_compiled_s", "first_update_s"}, firsts
-    assert firsts[0]["init_compiled_s"] < firsts[0]["init_s"], firsts
-    assert 0 < firsts[0]["traced_s"] < firsts[0]["first_update_s"] and max(firsts[0].values()) == firsts[0][
-        "first_update_s"], firsts
+    assert len(evals) == 1
+    t = firsts[0] if len(firsts) == 1 else firsts
+    compiles = ("rollout_compiled_s", "init_compiled_s", "learn_compiled_s", "eval_compiled_s")
+    assert set(t) == {"rollout_traced_s", "traced_s", "init_s", "first_update_s", *compiles}, t
+    assert 0 < t["rollout_traced_s"] < t["traced_s"] < t["init_s"] < t["first_update_s"], t
+    assert max(t[k] for k in compiles) < t["init_s"], t  # the env runs only once everything has compiled
     assert jax.tree.structure(p_jit) == jax.tree.structure(p_brax)
     moved = 0.0
     for a, b in zip(jax.tree.leaves(p_jit), jax.tree.leaves(p_brax)):

@@ -111,8 +111,8 @@ def make_evaluator(env, make_policy, num_episodes: int, episode_length: int, det
         return sharded(params, *keys(key))
 
     def precompile(params, key) -> None:
-        """Traces and compiles the evaluation for arguments like these without running it (may run in a
-        thread while another program compiles: XLA releases the GIL)."""
+        """Traces and compiles the evaluation for arguments like these (``params`` may be ShapeDtypeStructs)
+        without running it (may run in a thread while another program compiles: XLA releases the GIL)."""
         sharded.precompile(params, *keys(key))
 
     def fn(params, key) -> Dict[str, float]:

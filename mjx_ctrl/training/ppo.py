@@ -100,9 +100,11 @@ def train(
     field); the other PPO settings (``num_envs``, ``num_timesteps``, ...) may differ, e.g. a CPU run
     continued on a GPU with more envs. ``num_timesteps`` counts the new steps only.
 
-    ``overlap_compile``: the evaluation compiles in a thread while Brax compiles the PPO training step (XLA
-    releases the GIL), so the first training chunk starts one compile earlier; the step-0 eval then runs
-    after that chunk, on the step-0 params, and is shown and recorded with the step-0 wall clock.
+    ``overlap_compile``: the evaluation compiles in a thread while the PPO training step compiles (XLA releases
+    the GIL), so the first training chunk starts one compile earlier; the step-0 eval then runs after that
+    chunk, on the step-0 params, and is shown and recorded with the step-0 wall clock. The jit trainer runs
+    the env only once every compile has finished (:func:`~mjx_ctrl.training.ppo_jit.train`); Brax's trainer
+    compiles its step on its first call, so with MJX-Warp on a GPU it gets no overlap.
 
     ``trainer``: ``"jit"`` (:mod:`~mjx_ctrl.training.ppo_jit`: one device, no domain randomization, the PPO
     settings of its ``SUPPORTED``; ValueError naming the field otherwise), ``"brax"`` (``ppo.train``), or
@@ -119,6 +121,9 @@ def train(
         step0, time0 = cfg["resumed_from"]["steps"], cfg["resumed_from"]["time_s"]
         history = list(prev_history)
     env = config_lib.make_env(cfg["task"], **cfg["env"])
+    # Brax's trainer would run MJX-Warp on a GPU while the evaluation compiles beside it (see overlap_compile)
+    overlap = overlap_compile and (use_jit or getattr(env, "impl", "jax") != "warp"
+                                   or all(d.platform == "cpu" for d in devices))
     ppo_kw = dict(cfg["ppo"])
     num_eval_envs = int(ppo_kw.pop("num_eval_envs", 128))
     randomization_fn = envs.make_randomization_fn() if cfg.get("randomize") else None
@@ -152,7 +157,8 @@ def train(
             shower(step0, entry)
 
     def resolve_pending():  # join the eval's compile, run the step-0 eval
-        pending["thread"].join()
+        if pending.get("thread") is not None:
+            pending["thread"].join()
         if "error" in pending:
             raise pending["error"]
         entry = record(0, pending["params"], pending["key"], pending["time"])
@@ -165,19 +171,29 @@ def train(
         except BaseException as e:  # re-raised in the main thread by resolve_pending
             pending["error"] = e
 
-    def policy_params_fn(step, make_policy, params):  # called at step 0 and after every training chunk
+    def evaluator_for(make_policy):
         if "fn" not in evaluator:
             evaluator["fn"] = evaluation.make_evaluator(env, make_policy, num_eval_envs, cfg["episode_length"],
                                              devices=devices)
+        return evaluator["fn"]
+
+    def eval_compile_fn(make_policy, params):  # ppo_jit, in a thread beside its compiles; params abstract
+        evaluator_for(make_policy).precompile(params, jax.random.PRNGKey(0))
+
+    def policy_params_fn(step, make_policy, params):  # called at step 0 and after every training chunk
+        evaluator_for(make_policy)
         eval_key[0], k = jax.random.split(eval_key[0])
         p = evaluation.strong(params)
         latest.update(make_policy=make_policy, params=params, step=int(step))
-        if step == 0 and overlap_compile:
+        if step == 0 and overlap:
             pending.update(params=p, key=k, time=time0 + time.time() - t0)
+            if use_jit:  # compiled beside the update (eval_compile_fn); runs after the first training chunk
+                begin("the first training update")
+                return
             pending["thread"] = threading.Thread(target=precompile, args=(p, k), daemon=True)
             pending["thread"].start()
-            begin("compiling the evaluation and the PPO " + ("update" if use_jit else "training step")
-                  + " (in parallel), then the first training " + ("update" if use_jit else "chunk"))
+            begin("compiling the evaluation and the PPO training step (in parallel), then the first training "
+                  "chunk")
             return
         if pending:
             resolve_pending()
@@ -203,7 +219,8 @@ def train(
             shower(step0 + int(step), entry)
 
     if progress == "print":
-        print(f"training {cfg['preset']}: {type(env).__name__}, controller {env.arm_controller.name}"
+        physics = {"jax": "MJX-JAX", "warp": "MJX-Warp"}.get(getattr(env, "impl", "jax"), "MJX")
+        print(f"training {cfg['preset']}: {type(env).__name__} on {physics}, controller {env.arm_controller.name}"
               f" ({getattr(env.arm_controller, 'impedance_mode', 'fixed')}), action {env.action_size}, "
               f"obs {env.observation_size}, {env.substeps} substeps/step, {ppo_kw['num_envs']} envs, "
               f"{ppo_kw['num_timesteps']:,} steps, {len(devices)} device(s) {devices}"
@@ -224,13 +241,15 @@ def train(
                   network_factory=config_lib.network_factory(cfg["network"]), progress_fn=progress_fn,
                   policy_params_fn=policy_params_fn, restore_params=restore, **ppo_kw)
     if use_jit:
-        begin("compiling the PPO update and the init + env reset (XLA, in parallel)")
+        begin("compiling the PPO update, the env reset" + (" and the evaluation" if overlap else "")
+              + " (XLA, in parallel)")
     else:
         begin("compiling the environment reset" + (
-            " (XLA, first call)" if overlap_compile else " and the evaluation (XLA, first call)"))
+            " (XLA, first call)" if overlap else " and the evaluation (XLA, first call)"))
     try:
         if use_jit:
-            make_policy, params, _ = ppo_jit.train(**common, on_first_update=first_update)
+            make_policy, params, _ = ppo_jit.train(**common, on_first_update=first_update,
+                                                   eval_compile_fn=eval_compile_fn if overlap else None)
         else:
             from brax.training.agents.ppo import train as ppo
 

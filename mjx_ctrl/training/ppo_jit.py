@@ -11,9 +11,9 @@ is how it is compiled:
   learning (``num_updates_per_batch`` passes over the minibatches), each donating the state it replaces,
   called once per update from Python (Brax ``pmap``s a ``scan`` of whole updates between evals: on
   jax >= 0.10 a ``shard_map`` whose trace alone takes seconds);
-- the init compiles in a thread while the rollout and learn are traced from its abstract output, then those
-  two compile in threads beside it and beside each other (XLA releases the GIL); the init runs once compiled;
-  the caller's step-0 ``policy_params_fn`` may compile its evaluation beside the update's compiles.
+- the rollout, init and learn are traced one after the other and each compiles in a thread as soon as it is
+  traced (XLA releases the GIL), the rollout (the longest) first, the caller's evaluation
+  (``eval_compile_fn``) beside them; the env first runs once all have compiled.
 
 :func:`train` takes the subset of ``ppo.train``'s arguments listed in :data:`SUPPORTED` and returns what it
 returns, ``(make_policy, (normalizer, policy, value) params, metrics)``; :func:`supports` says whether a
@@ -221,6 +221,7 @@ def train(
     policy_params_fn: Callable[..., None] = lambda *a: None,
     restore_params: Optional[Any] = None,
     on_first_update: Optional[Callable[[Dict[str, float]], None]] = None,
+    eval_compile_fn: Optional[Callable[[Callable, Any], None]] = None,
     learning_rate: float = 1e-4,
     **ppo_kwargs,
 ):
@@ -230,11 +231,17 @@ def train(
     ``training/walltime``, ``training/learning_rate``, the loss terms as ``training/<name>``, each a mean over
     the interval's updates).
 
-    ``restore_params``: ``(normalizer, policy, value)`` params to start from. ``on_first_update(times)``: called
-    once the first PPO update has run, with seconds since this call began: ``first_update_s``, ``traced_s``
-    (rollout and learn traced and lowered), ``init_compiled_s``, ``init_s`` (init + reset run),
-    ``rollout_compiled_s``, ``learn_compiled_s`` (each compile finished; the three compile in threads, beside
-    each other, the tracing and the caller's step-0 ``policy_params_fn``).
+    ``restore_params``: ``(normalizer, policy, value)`` params to start from. ``eval_compile_fn(make_policy,
+    params)``: compiles (without running) the caller's evaluation for params like these (``ShapeDtypeStruct``
+    leaves), in a thread beside the trainer's compiles. ``on_first_update(times)``: called once the first PPO
+    update has run, with seconds since this call began: ``rollout_traced_s`` (the rollout traced and
+    lowered), ``traced_s`` (init and learn too), ``rollout_compiled_s``, ``init_compiled_s``,
+    ``learn_compiled_s``, ``eval_compiled_s`` (each compile finished; they run in threads, beside each other
+    and the tracing), ``init_s`` (init + reset run), ``first_update_s``.
+
+    Nothing runs the environment before every compile has finished: MJX-Warp captures its kernels in CUDA
+    graphs when a program first runs, and a program compiling beside it on the same GPU (XLA autotunes its
+    matmuls on the device) can invalidate the capture (Warp CUDA error 901, then a crash; seen on an H200).
     Returns ``(make_policy, params, metrics)``.
     """
     t_start = time.time()
@@ -247,10 +254,10 @@ def train(
     times: Dict[str, float] = {}
     compiled: Dict[str, Any] = {}
 
-    def compile_in_thread(name, lowered):
+    def in_thread(name, work):  # work() compiles (XLA releases the GIL while it does)
         def run():
             try:
-                compiled[name] = lowered.compile()
+                compiled[name] = work()
                 times[f"{name}_compiled_s"] = time.time() - t_start
             except BaseException as e:  # re-raised in the calling thread
                 compiled.setdefault("error", e)
@@ -259,24 +266,32 @@ def train(
         th.start()
         return th
 
+    def compile_in_thread(name, lowered):
+        return in_thread(name, lowered.compile)
+
     def join(*threads):
         for th in threads:
             th.join()
         if "error" in compiled:
             raise compiled["error"]
 
-    # the init compiles first, the rollout and learn are traced from its abstract output meanwhile and compile
-    # beside it (XLA releases the GIL)
-    init_thread = compile_in_thread("init", programs.init.lower(key))
+    # The rollout, the longest compile, is traced first (from the init's abstract output; the init's lowering
+    # reuses that trace), then the init and the learn, then the caller's evaluation in its thread (no two
+    # traces at once). Each compiles in a thread once lowered.
+    s_shape, e_shape, k_shape = jax.eval_shape(programs.init, key)
     threads = []
     if num_timesteps > 0:
-        s_shape, e_shape, k_shape = jax.eval_shape(programs.init, key)
-        k_shape = jax.eval_shape(programs.epoch_key, k_shape)[1]
-        threads.append(compile_in_thread("rollout", programs.rollout.lower(s_shape, e_shape, k_shape)))
-        _, d_shape, ks_shape, _ = jax.eval_shape(programs.rollout, s_shape, e_shape, k_shape)
+        k0_shape = jax.eval_shape(programs.epoch_key, k_shape)[1]
+        threads.append(compile_in_thread("rollout", programs.rollout.lower(s_shape, e_shape, k0_shape)))
+        times["rollout_traced_s"] = time.time() - t_start
+    threads.append(compile_in_thread("init", programs.init.lower(key)))
+    if num_timesteps > 0:
+        _, d_shape, ks_shape, _ = jax.eval_shape(programs.rollout, s_shape, e_shape, k0_shape)
         threads.append(compile_in_thread("learn", programs.learn.lower(s_shape, d_shape, ks_shape)))
         times["traced_s"] = time.time() - t_start
-    join(init_thread)
+        if eval_compile_fn is not None:
+            threads.append(in_thread("eval", lambda: eval_compile_fn(programs.make_policy, _params(s_shape))))
+    join(*threads)
     state, env_state, local_key = compiled["init"](key)
     if restore_params is not None:
         norm, policy, value = restore_params
@@ -288,7 +303,6 @@ def train(
     if num_timesteps == 0:
         return programs.make_policy, params, {}
     policy_params_fn(0, programs.make_policy, params)
-    join(*threads)
     rollout, learn = compiled["rollout"], compiled["learn"]
     step, walltime, metrics = 0, 0.0, {}
     for _ in range(intervals):

@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import warnings
 from typing import Any, Callable, Dict, List, Optional
 
 import jax
@@ -119,12 +120,21 @@ def read_config(run_dir: str) -> Dict[str, Any]:
 
 
 def load_run(run_dir: str):
-    """``(env, config, params, make_policy)`` of a saved run."""
+    """``(env, config, params, make_policy)`` of a saved run (a run of MJX-Warp on MJX-JAX, with a warning,
+    where warp-lang is not installed)."""
     from brax.io import model as brax_model
     from brax.training.acme import running_statistics
     from brax.training.agents.ppo import networks as ppo_networks
 
     cfg = read_config(run_dir)
+    if cfg["env"].get("impl") == "warp":
+        from mjx_ctrl import mjwarp
+
+        if not mjwarp.installed():  # a policy trained on a GPU, loaded where warp-lang is not installed
+            warnings.warn(f"{run_dir}: trained on MJX-Warp; warp-lang is not installed here, so it runs on "
+                          "MJX-JAX", stacklevel=2)
+            backend = ("impl",) + config.WARP_OPTIONS
+            cfg = {**cfg, "env": {k: v for k, v in cfg["env"].items() if k not in backend}}
     env = config.make_env(cfg["task"], **cfg["env"])
     params = brax_model.load_params(os.path.join(run_dir, "params.pkl"))
     normalize = running_statistics.normalize if cfg["ppo"].get("normalize_observations") else (lambda x, y: x)
