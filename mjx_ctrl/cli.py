@@ -194,8 +194,9 @@ def _env_overrides(args):
 
 def _default_impl(args):
     """``--impl`` when not given: MJX-Warp for a new run where jax's default backend is a GPU and the
-    ``[warp]`` extra is installed (on one H200, Reach's first PPO update ~10 s after the training line
-    against ~69 s on MJX-JAX, whose physics XLA:GPU compiles; README "Physics backends"), unless
+    ``[warp]`` extra is installed (one H200 host, Reach, 4,096 envs, jax's cache cold: the first PPO update
+    10.6-12.7 s after the training line on Warp, 69.0 s on MJX-JAX, whose physics XLA:GPU compiles;
+    ``benchmarks/results/train_reach_gpu_race_h200_1224/reorder_only``), unless
     ``--randomize`` or ``--x64`` (MJX-JAX only); otherwise None (the preset's, MJX-JAX). A resumed run keeps
     its own."""
     if args.impl is not None or args.resume or args.randomize or getattr(args, "x64", False):
