@@ -199,7 +199,7 @@ def _default_impl(args):
     ``benchmarks/results/train_reach_gpu_race_h200_1224/reorder_only``), unless
     ``--randomize`` or ``--x64`` (MJX-JAX only); otherwise None (the preset's, MJX-JAX). A resumed run keeps
     its own."""
-    if args.impl is not None or args.resume or args.randomize or getattr(args, "x64", False):
+    if args.impl is not None or args.resume or args.randomize or args.x64:
         return args.impl
     from mjx_ctrl import mjwarp
 

@@ -38,6 +38,8 @@ class TrainResult:
 
 
 _RESUME_FIELDS = ("task", "env", "network", "episode_length")
+# env settings of the physics backend: a policy may continue (or be evaluated) on the other one
+_BACKEND_FIELDS = ("impl",) + config.WARP_OPTIONS
 
 
 def check_resume(run_dir: str, cfg: Dict[str, Any]) -> Dict[str, Any]:
@@ -48,8 +50,7 @@ def check_resume(run_dir: str, cfg: Dict[str, Any]) -> Dict[str, Any]:
     for name in ("params.pkl", "metrics.json"):
         if not os.path.isfile(os.path.join(run_dir, name)):
             raise ValueError(f"resume: {run_dir!r} has no {name} (not a run directory of mjx_ctrl.train)")
-    backend = ("impl",) + config.WARP_OPTIONS  # a policy may continue on the other physics backend
-    strip = lambda c, f: ({k: v for k, v in c.get(f, {}).items() if k not in backend}  # noqa: E731
+    strip = lambda c, f: ({k: v for k, v in c.get(f, {}).items() if k not in _BACKEND_FIELDS}  # noqa: E731
                           if f == "env" else c.get(f))
     for field in _RESUME_FIELDS:
         if strip(prev, field) != strip(cfg, field):
@@ -133,8 +134,7 @@ def load_run(run_dir: str):
         if not mjwarp.installed():  # a policy trained on a GPU, loaded where warp-lang is not installed
             warnings.warn(f"{run_dir}: trained on MJX-Warp; warp-lang is not installed here, so it runs on "
                           "MJX-JAX", stacklevel=2)
-            backend = ("impl",) + config.WARP_OPTIONS
-            cfg = {**cfg, "env": {k: v for k, v in cfg["env"].items() if k not in backend}}
+            cfg = {**cfg, "env": {k: v for k, v in cfg["env"].items() if k not in _BACKEND_FIELDS}}
     env = config.make_env(cfg["task"], **cfg["env"])
     params = brax_model.load_params(os.path.join(run_dir, "params.pkl"))
     normalize = running_statistics.normalize if cfg["ppo"].get("normalize_observations") else (lambda x, y: x)
