@@ -194,11 +194,11 @@ def _env_overrides(args):
 
 def _default_impl(args):
     """``--impl`` when not given: MJX-Warp for a new run where jax's default backend is a GPU and the
-    ``[warp]`` extra is installed (one H200 host, Reach, 4,096 envs, jax's cache cold: the first PPO update
-    10.6-12.7 s after the training line on Warp, 69.0 s on MJX-JAX, whose physics XLA:GPU compiles;
-    ``benchmarks/results/train_reach_gpu_race_h200_1224/reorder_only``), unless
-    ``--randomize`` or ``--x64`` (MJX-JAX only); otherwise None (the preset's, MJX-JAX). A resumed run keeps
-    its own."""
+    ``[warp]`` extra is installed, unless ``--randomize`` or ``--x64`` (MJX-JAX only); otherwise None (the
+    preset's, MJX-JAX). A resumed run keeps its own. One H200 host, jax 0.11.2, Reach, 4,096 envs from its
+    own reset states, jax's cache cold: the first PPO update 10.6-12.7 s after the training line on Warp,
+    69.0 s on MJX-JAX, whose physics XLA:GPU compiles
+    (``benchmarks/results/train_reach_gpu_race_h200_1224/reorder_only``)."""
     if args.impl is not None or args.resume or args.randomize or args.x64:
         return args.impl
     from mjx_ctrl import mjwarp
