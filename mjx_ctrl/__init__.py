@@ -23,14 +23,14 @@ from mjx_ctrl import _quiet_import  # noqa: E402
 _quiet_import.import_mjx()
 
 from mjx_ctrl._xla_cpu import enable_compilation_cache  # noqa: E402
-from mjx_ctrl import compat, interpolators, models, rotations  # noqa: E402
+from mjx_ctrl import compat, gc_thresholds, interpolators, models, rotations  # noqa: E402
 from mjx_ctrl.arm import Arm, ArmState, read as read_arm  # noqa: E402
 from mjx_ctrl.base import Controller, nums2array, scale_action  # noqa: E402
 from mjx_ctrl.factory import NAMES, from_config, make  # noqa: E402
 from mjx_ctrl import sharding, sim  # noqa: E402  (batched rollouts over local devices)
 
 __all__ = [
-    "Arm", "ArmState", "Controller", "NAMES", "compat", "enable_compilation_cache", "from_config", "interpolators", "make", "models",
+    "Arm", "ArmState", "Controller", "NAMES", "compat", "enable_compilation_cache", "from_config", "gc_thresholds", "interpolators", "make", "models",
     "nums2array", "read_arm", "rotations", "scale_action", "sharding", "sim",
 ]
 __version__ = "0.1.0"

@@ -18,6 +18,8 @@ import os
 import sys
 import time
 
+from mjx_ctrl import gc_thresholds
+
 
 def _demo(args) -> int:
     _compile_cache(args)
@@ -379,6 +381,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    gc_thresholds.raise_thresholds()  # shorter traces (mjx_ctrl.gc_thresholds)
     args = _parser().parse_args(argv)
     if args.cmd == "demo":
         return _demo(args)

@@ -52,8 +52,35 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 import mjx_ctrl  # noqa: E402  (before mujoco.mjx: keeps MJX's optional-backend import notices quiet)
-from mjx_ctrl import models, sim  # noqa: E402
+from mjx_ctrl import gc_thresholds, models, sim  # noqa: E402
 from mujoco import mjx  # noqa: E402
+
+# Python's garbage collector at mjx_ctrl's tracing thresholds (mjx_ctrl/gc_thresholds.py: traces ~25 %
+# shorter), here and in every subprocess of the run (notebook kernels, examples, CLI runs, the sharding
+# checks): a sitecustomize.py, which Python runs at startup, in a temporary folder put first on PYTHONPATH
+# (made once by the pytest process; it runs a sitecustomize it shadows). MJX_CTRL_TEST_GC=0: the defaults.
+_GC = os.environ.get("MJX_CTRL_TEST_GC", "1") != "0"
+if _GC:
+    gc_thresholds.raise_thresholds()
+if _GC and "MJX_CTRL_TEST_SITE" not in os.environ:
+    import atexit
+    import shutil
+    import tempfile
+
+    _site = tempfile.mkdtemp(prefix="mjx_ctrl_test_site_")
+    atexit.register(shutil.rmtree, _site, True)
+    with open(os.path.join(_site, "sitecustomize.py"), "w") as _f:
+        _f.write(f'''"""The mjx_ctrl test run's subprocesses: Python's garbage collector at mjx_ctrl's tracing thresholds."""
+import gc, importlib.machinery, importlib.util, os, sys
+gc.set_threshold(*{gc_thresholds.TRACING!r})
+_here = os.path.dirname(os.path.abspath(__file__))
+_spec = importlib.machinery.PathFinder.find_spec(
+    "sitecustomize", [p for p in sys.path if os.path.abspath(p or ".") != _here])
+if _spec is not None:  # the sitecustomize this one shadows
+    _spec.loader.exec_module(importlib.util.module_from_spec(_spec))
+''')
+    os.environ["MJX_CTRL_TEST_SITE"] = _site
+    os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [_site, os.environ.get("PYTHONPATH")]))
 
 FIXTURES = os.path.join(os.path.dirname(__file__), "fixtures", "robosuite")
 
