@@ -22,7 +22,8 @@ side); the rows then carry the interpreter's name and jax version.
 Settings (``--settings``): ``mjx_ctrl`` (the flags ``import mjx_ctrl`` sets for that jax,
 mjx_ctrl/_xla_cpu.py) and ``no-gather-flag`` (the same without ``--xla_disable_hlo_passes=gather_expander``),
 plus any ``NAME=XLA_FLAGS`` given (used as they are). The settings are run in alternation, ``--rounds`` times; each keeps its best
-round. Results go to ``--json``.
+round. Results go to ``--json``. ``--gc default tracing`` runs each setting at Python's default garbage-collector
+thresholds and at ``mjx_ctrl.gc_thresholds.TRACING`` (what ``mjx-ctrl`` sets), raised after the imports.
 """
 
 from __future__ import annotations
@@ -45,6 +46,8 @@ t_start = time.perf_counter()
 import mjx_ctrl
 import jax
 cfg = json.loads(sys.argv[1])
+if cfg["gc"] == "tracing":
+    mjx_ctrl.gc_thresholds.raise_thresholds()
 if cfg["dtype"] == "float64":
     jax.config.update("jax_enable_x64", True)
 import jax.numpy as jnp
@@ -81,7 +84,7 @@ runs = []
 for _ in range(cfg["calls"]):
     t = time.perf_counter(); jax.block_until_ready(c(d, st, acts)); runs.append(time.perf_counter() - t)
 np.save(cfg["qpos_out"], np.asarray(out[0].qpos))
-print("RESULT " + json.dumps({"trace_s": t1 - t0, "lower_s": t2 - t0, "compile_s": t3 - t2,
+print("RESULT " + json.dumps({"gc": cfg["gc"], "trace_s": t1 - t0, "lower_s": t2 - t0, "compile_s": t3 - t2,
       "cold_s": t3 - t0, "first_call_s": t4 - t3, "reset_s": t_init, "total_s": t_init + t3 - t0, "run_ms": 1e3 * min(runs), "setup_s": t0 - t_start,
       "xla_flags": __import__("os").environ.get("XLA_FLAGS", ""), "jax": jax.__version__,
       "device": str(jax.devices()[0].device_kind)}))
@@ -129,6 +132,8 @@ def main(argv=None):
     ap.add_argument("--only", nargs="*", default=None, help="run only these setting names")
     ap.add_argument("--python", nargs="*", default=[], help="NAME=PATH interpreters to alternate")
     ap.add_argument("--platform", default="cpu", help="JAX_PLATFORMS of the measured processes ('' = jax's choice)")
+    ap.add_argument("--gc", nargs="+", default=["default"], choices=["default", "tracing"],
+                    help="Python's garbage-collector thresholds: its defaults, mjx_ctrl.gc_thresholds.TRACING")
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--calls", type=int, default=5)
     ap.add_argument("--timeout", type=float, default=600)
@@ -138,8 +143,8 @@ def main(argv=None):
     if a.only:
         settings = {k: v for k, v in settings.items() if k in a.only}
     pythons = dict(p.partition("=")[::2] for p in a.python) or {"": sys.executable}
-    settings = {(f"{py}:{name}" if py else name): (env, exe) for py, exe in pythons.items()
-                for name, env in settings.items()}
+    settings = {(f"{py}:{name}" if py else name) + (f"+gc-{g}" if len(a.gc) > 1 else ""): (env, exe, g)
+                for py, exe in pythons.items() for name, env in settings.items() for g in a.gc}
     rows = []
     tmp = tempfile.mkdtemp()
     for scene in a.scenes:
@@ -147,11 +152,11 @@ def main(argv=None):
             for B in a.batch:
                 best, ref = {}, None
                 for r in range(a.rounds):
-                    for name, (env, exe) in settings.items():
+                    for name, (env, exe, gc_mode) in settings.items():
                         qfile = os.path.join(tmp, f"{name}.npy")
                         cfg = {"scene": scene, "dtype": dtype, "batch": B, "distribution": a.distribution,
                                "substeps": a.substeps, "calls": a.calls, "qpos_out": qfile,
-                               "program": a.program, "steps": a.steps}
+                               "program": a.program, "steps": a.steps, "gc": gc_mode}
                         res = _run(cfg, env, a.timeout, exe, a.platform)
                         if "error" in res:
                             print(f"{scene} {dtype} B={B} {name}: {res['error']}", flush=True)
@@ -173,6 +178,7 @@ def main(argv=None):
                     rows.append({"scene": scene, "dtype": dtype, "batch": B, "setting": name,
                                  "distribution": a.distribution, "substeps": a.substeps,
                                  "program": a.program, "steps": a.steps if a.program == "rollout" else 1,
+                                 "gc": rs[0]["gc"],
                                  "xla_flags": rs[0]["xla_flags"], "jax": rs[0]["jax"],
                                  **{k: min(x[k] for x in rs) for k in
                                     ("trace_s", "lower_s", "compile_s", "cold_s", "reset_s", "total_s", "run_ms")},
