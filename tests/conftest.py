@@ -305,17 +305,18 @@ OWN_UNIT = ("test_notebooks.py::test_notebook_runs", "test_envs.py::test_tiny_pp
             "test_differentiable.py::test_rollout_gradients_panda_cube_scene",
             "test_differentiable.py::test_rollout_gradients_ur5e_and_singular_poses",
             "test_mjwarp.py::test_sharded_loop_on_warp_equals_one_device")
-UNIT_SECONDS = {  # 2026-12-24, a suite run at LLVM optimisation level 0 (pytest 647 s)
-    "test_mjwarp.py": 106, "test_tiny_ppo_reach_learns": 104, "test_parity.py": 89,
-    "test_notebook_runs[05_differentiable_control.ipynb]": 85, "test_rollout_gradients_panda_cube_scene": 79,
-    "test_examples.py": 78, "test_sharding.py": 67, "test_envs.py": 66, "test_gradients.py": 63,
-    "test_adjoint.py": 50, "test_robustness.py": 41, "test_notebook_runs[03_variable_impedance_rl.ipynb]": 41,
-    "test_models.py": 38, "test_sharded_loop_on_warp_equals_one_device": 38,
-    "test_rollout_gradients_ur5e_and_singular_poses": 36, "test_controllers.py": 36, "test_scenes.py": 36,
-    "test_notebook_runs[06_force_control.ipynb]": 35, "test_differentiable.py": 31,
-    "test_notebook_runs[01_quickstart.ipynb]": 28, "test_force_control.py": 26, "test_opspace.py": 25,
-    "test_xla_flags.py": 23, "test_notebook_runs[02_robosuite_migration.ipynb]": 21,
-    "test_render_rollout_draws_the_cube": 14,
+UNIT_SECONDS = {  # 2026-12-24, a fresh-clone suite run (pytest 748 s; the tests' summed time 1,437 s)
+    "test_mjwarp.py": 125, "test_rollout_gradients_panda_cube_scene": 102, "test_tiny_ppo_reach_learns": 101,
+    "test_notebook_runs[05_differentiable_control.ipynb]": 100, "test_parity.py": 85, "test_examples.py": 83,
+    "test_envs.py": 81, "test_sharding.py": 71, "test_gradients.py": 67, "test_adjoint.py": 56,
+    "test_robustness.py": 49, "test_controllers.py": 45, "test_scenes.py": 44,
+    "test_sharded_loop_on_warp_equals_one_device": 41, "test_rollout_gradients_ur5e_and_singular_poses": 41,
+    "test_models.py": 40, "test_notebook_runs[03_variable_impedance_rl.ipynb]": 40,
+    "test_notebook_runs[06_force_control.ipynb]": 39, "test_force_control.py": 37,
+    "test_notebook_runs[01_quickstart.ipynb]": 36, "test_differentiable.py": 35, "test_opspace.py": 33,
+    "test_xla_flags.py": 28, "test_notebook_runs[02_robosuite_migration.ipynb]": 23,
+    "test_render_rollout_draws_the_cube": 14, "test_ppo_jit.py": 7, "test_notebook_runs[04_benchmarks.ipynb]": 4,
+    "test_precision.py": 3, "test_import.py": 3, "test_gc_thresholds.py": 2,
 }
 
 

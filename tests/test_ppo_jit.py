@@ -1,13 +1,15 @@
 """``mjx_ctrl.training.ppo_jit``: Brax's PPO as jitted programs gives Brax's own updates, and says where it
 cannot run. (That it learns is ``test_envs.py::test_tiny_ppo_reach_learns``: the CLI's default trainer.)"""
 
+import gc
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 from brax.envs import base as brax_base
 
-from mjx_ctrl import envs
+from mjx_ctrl import envs, gc_thresholds
 from mjx_ctrl.envs import _brax_compat
 from mjx_ctrl.training import config as config_lib, ppo_jit
 
@@ -67,9 +69,16 @@ def test_same_updates_as_brax_ppo_train():
         obs = jax.ShapeDtypeStruct((4, env.observation_size), jnp.float32)
         act = jax.jit(lambda p, o, k: make_policy(p, deterministic=True)(o, k)[0])
         evals.append(act.lower(params, obs, jax.random.PRNGKey(0)).compile())
+        thresholds.append(gc.get_threshold())
 
-    _, p_jit, m_jit = ppo_jit.train(**common, policy_params_fn=lambda s, mp, p: seen["jit"].append(s),
-                                    on_first_update=firsts.append, eval_compile_fn=eval_compile)
+    thresholds, suite_thresholds = [], gc.get_threshold()
+    gc.set_threshold(700, 10, 10)  # Python's defaults: the trainer raises them while it traces, then restores them
+    try:
+        _, p_jit, m_jit = ppo_jit.train(**common, policy_params_fn=lambda s, mp, p: seen["jit"].append(s),
+                                        on_first_update=firsts.append, eval_compile_fn=eval_compile)
+        assert thresholds == [gc_thresholds.TRACING] and gc.get_threshold() == (700, 10, 10), thresholds
+    finally:
+        gc.set_threshold(*suite_thresholds)
     _, p_brax, m_brax = brax_ppo.train(**common, policy_params_fn=lambda s, mp, p: seen["brax"].append(s),
                                        run_evals=False, num_eval_envs=1)
     assert seen["jit"] == seen["brax"] == [0, 640], seen

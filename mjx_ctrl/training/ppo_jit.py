@@ -31,6 +31,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from mjx_ctrl import gc_thresholds
+
 SUPPORTED = frozenset({
     "num_timesteps", "num_envs", "episode_length", "action_repeat", "learning_rate", "entropy_cost",
     "discounting", "unroll_length", "batch_size", "num_minibatches", "num_updates_per_batch",
@@ -278,20 +280,21 @@ def train(
     # The rollout, the longest compile, is traced first (from the init's abstract output; the init's lowering
     # reuses that trace), then the init and the learn, then the caller's evaluation in its thread (no two
     # traces at once). Each compiles in a thread once lowered.
-    s_shape, e_shape, k_shape = jax.eval_shape(programs.init, key)
-    threads = []
-    if num_timesteps > 0:
-        k0_shape = jax.eval_shape(programs.epoch_key, k_shape)[1]
-        threads.append(compile_in_thread("rollout", programs.rollout.lower(s_shape, e_shape, k0_shape)))
-        times["rollout_traced_s"] = time.time() - t_start
-    threads.append(compile_in_thread("init", programs.init.lower(key)))
-    if num_timesteps > 0:
-        _, d_shape, ks_shape, _ = jax.eval_shape(programs.rollout, s_shape, e_shape, k0_shape)
-        threads.append(compile_in_thread("learn", programs.learn.lower(s_shape, d_shape, ks_shape)))
-        times["traced_s"] = time.time() - t_start
-        if eval_compile_fn is not None:
-            threads.append(in_thread("eval", lambda: eval_compile_fn(programs.make_policy, _params(s_shape))))
-    join(*threads)
+    with gc_thresholds.fewer_collections():  # shorter traces (mjx_ctrl/gc_thresholds.py)
+        s_shape, e_shape, k_shape = jax.eval_shape(programs.init, key)
+        threads = []
+        if num_timesteps > 0:
+            k0_shape = jax.eval_shape(programs.epoch_key, k_shape)[1]
+            threads.append(compile_in_thread("rollout", programs.rollout.lower(s_shape, e_shape, k0_shape)))
+            times["rollout_traced_s"] = time.time() - t_start
+        threads.append(compile_in_thread("init", programs.init.lower(key)))
+        if num_timesteps > 0:
+            _, d_shape, ks_shape, _ = jax.eval_shape(programs.rollout, s_shape, e_shape, k0_shape)
+            threads.append(compile_in_thread("learn", programs.learn.lower(s_shape, d_shape, ks_shape)))
+            times["traced_s"] = time.time() - t_start
+            if eval_compile_fn is not None:
+                threads.append(in_thread("eval", lambda: eval_compile_fn(programs.make_policy, _params(s_shape))))
+        join(*threads)
     state, env_state, local_key = compiled["init"](key)
     if restore_params is not None:
         norm, policy, value = restore_params
