@@ -30,7 +30,7 @@ from mjx_ctrl.factory import NAMES, from_config, make  # noqa: E402
 from mjx_ctrl import sharding, sim  # noqa: E402  (batched rollouts over local devices)
 
 __all__ = [
-    "Arm", "ArmState", "Controller", "NAMES", "compat", "enable_compilation_cache", "from_config", "gc_thresholds", "interpolators", "make", "models",
-    "nums2array", "read_arm", "rotations", "scale_action", "sharding", "sim",
+    "Arm", "ArmState", "Controller", "NAMES", "compat", "enable_compilation_cache", "from_config", "gc_thresholds",
+    "interpolators", "make", "models", "nums2array", "read_arm", "rotations", "scale_action", "sharding", "sim",
 ]
 __version__ = "0.1.0"
