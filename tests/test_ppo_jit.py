@@ -82,8 +82,8 @@ def test_same_updates_as_brax_ppo_train():
     _, p_brax, m_brax = brax_ppo.train(**common, policy_params_fn=lambda s, mp, p: seen["brax"].append(s),
                                        run_evals=False, num_eval_envs=1)
     assert seen["jit"] == seen["brax"] == [0, 640], seen
-    assert len(evals) == 1
-    t = firsts[0] if len(firsts) == 1 else firsts
+    assert len(evals) == 1 and len(firsts) == 1, (evals, firsts)
+    t = firsts[0]
     compiles = ("rollout_compiled_s", "init_compiled_s", "learn_compiled_s", "eval_compiled_s")
     assert set(t) == {"rollout_traced_s", "traced_s", "init_s", "first_update_s", *compiles}, t
     assert 0 < t["rollout_traced_s"] < t["traced_s"] < t["init_s"] < t["first_update_s"], t

@@ -42,6 +42,11 @@ _RESUME_FIELDS = ("task", "env", "network", "episode_length")
 _BACKEND_FIELDS = ("impl",) + config.WARP_OPTIONS
 
 
+def _without_backend(env_cfg: Dict[str, Any]) -> Dict[str, Any]:
+    """A run's env settings without the physics backend's (those of MJX-JAX, the default)."""
+    return {k: v for k, v in env_cfg.items() if k not in _BACKEND_FIELDS}
+
+
 def check_resume(run_dir: str, cfg: Dict[str, Any]) -> Dict[str, Any]:
     """The config of the run at ``run_dir`` after checking it can be resumed under ``cfg``: the files are
     there and task, env (its physics backend aside), network, episode length and observation normalisation
@@ -50,8 +55,7 @@ def check_resume(run_dir: str, cfg: Dict[str, Any]) -> Dict[str, Any]:
     for name in ("params.pkl", "metrics.json"):
         if not os.path.isfile(os.path.join(run_dir, name)):
             raise ValueError(f"resume: {run_dir!r} has no {name} (not a run directory of mjx_ctrl.train)")
-    strip = lambda c, f: ({k: v for k, v in c.get(f, {}).items() if k not in _BACKEND_FIELDS}  # noqa: E731
-                          if f == "env" else c.get(f))
+    strip = lambda c, f: _without_backend(c.get(f, {})) if f == "env" else c.get(f)  # noqa: E731
     for field in _RESUME_FIELDS:
         if strip(prev, field) != strip(cfg, field):
             raise ValueError(f"resume: config field {field!r} differs: {prev.get(field)!r} in {run_dir!r}, "
@@ -134,7 +138,7 @@ def load_run(run_dir: str):
         if not mjwarp.installed():  # a policy trained on a GPU, loaded where warp-lang is not installed
             warnings.warn(f"{run_dir}: trained on MJX-Warp; warp-lang is not installed here, so it runs on "
                           "MJX-JAX", stacklevel=2)
-            cfg = {**cfg, "env": {k: v for k, v in cfg["env"].items() if k not in _BACKEND_FIELDS}}
+            cfg = {**cfg, "env": _without_backend(cfg["env"])}
     env = config.make_env(cfg["task"], **cfg["env"])
     params = brax_model.load_params(os.path.join(run_dir, "params.pkl"))
     normalize = running_statistics.normalize if cfg["ppo"].get("normalize_observations") else (lambda x, y: x)
