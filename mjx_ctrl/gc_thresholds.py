@@ -7,10 +7,11 @@ pays for it. Raising the thresholds (``gc.set_threshold``) changes nothing else:
 collected later, objects without cycles are still freed at once.
 
 Measured on the 2-core x86-64 CPU (jax 0.6.2, float64, 2026-12-24; one process per run, alternated):
-tracing ``jax.value_and_grad`` of ``examples/tracking.py``'s objective (4 Panda arms, 3 policy steps of 10
-substeps) 22.8, 23.9, 24.1 s at the defaults against 15.9, 16.4, 17.3, 17.7 s at :data:`TRACING`, the peak
-memory unchanged (1.54 GB); the Panda + table + cube gradient program of ``tests/test_differentiable.py``
-31.2 → 24.4 s. XLA's compile is not Python and does not change.
+tracing ``jax.value_and_grad`` of ``examples/tracking.py``'s objective (4 Panda arms about robosuite's init
+pose, σ 0.1 rad, 3 policy steps of 10 substeps) 22.8, 23.9, 24.1 s at the defaults against 15.9, 16.4, 17.3,
+17.7 s at :data:`TRACING`, the peak memory unchanged (1.54 GB); the Panda + table + cube gradient program of
+``tests/test_differentiable.py`` (a regular and the stretched, singular pose) 31.2 → 24.4 s. XLA's compile is
+not Python and does not change.
 
 ``mjx-ctrl`` raises them for its own run; in a script or notebook call :func:`raise_thresholds` once, or
 wrap the tracing in :func:`fewer_collections`.
