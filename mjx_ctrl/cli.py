@@ -268,7 +268,8 @@ def _train(args) -> int:
         return 2
     limit = args.time_limit * 60.0 if args.time_limit else None
     result = train.train(cfg["preset"], args.out, config=cfg, video=not args.no_video, time_limit_s=limit,
-                         resume=args.resume, overlap_compile=not args.serial_compile, trainer=args.trainer)
+                         resume=args.resume, overlap_compile=not args.serial_compile, trainer=args.trainer,
+                         warp_precompile=not args.no_warp_precompile)
     final = result.history[-1] if result.history else {}
     print(f"done in {result.train_time:.1f} s: return {final.get('eval/episode_reward', float('nan')):.3f}, "
           f"success rate {final.get('eval/episode_solved', float('nan')):.1%}; saved to {args.out}")
@@ -356,6 +357,9 @@ def _parser() -> argparse.ArgumentParser:
     tr.add_argument("--serial-compile", action="store_true",
                     help="compile the evaluation before the PPO training step instead of beside it (the step-0 "
                          "eval then runs before the first training chunk)")
+    tr.add_argument("--no-warp-precompile", action="store_true",
+                    help="MJX-Warp: let Warp compile its kernels one module after the other in the first step, "
+                         "instead of all at once in parallel threads before it (mjx_ctrl.mjwarp_precompile)")
     tr.add_argument("--trainer", default="auto", choices=("auto", "jit", "brax"),
                     help="Brax's PPO as this package's jitted programs on one device (jit: shorter compiles) "
                          "or brax's ppo.train (several devices, --randomize); auto (default): jit where it runs")

@@ -14,7 +14,8 @@ PKG = os.path.join(REPO, "mjx_ctrl")
 
 # Lowest first; a module may import modules of its own or a lower layer.
 LAYERS = [
-    ("foundation", ["_xla_cpu", "_quiet_import", "gc_thresholds", "progress", "linalg", "rotations", "models", "mjwarp_split", "mjwarp"]),
+    ("foundation", ["_xla_cpu", "_quiet_import", "gc_thresholds", "progress", "linalg", "rotations", "models", "mjwarp_split", "mjwarp",
+                    "mjwarp_precompile"]),
     ("arm state", ["arm", "wrench", "states", "interpolators", "compat"]),
     ("controller laws", ["base", "controllers", "factory"]),
     ("substep loop", ["adjoint", "constraint_solve", "sim", "differentiable", "sharding"]),

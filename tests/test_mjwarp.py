@@ -135,6 +135,55 @@ def test_closed_loop_on_warp_follows_jax(scene, T, S, ee_tol, q_tol):
 
 
 @needs_warp
+def test_precompile_loads_every_module_the_first_step_needs():
+    """``mjwarp_precompile`` on the Panda + table + cube scene with an unusual constraint capacity (MuJoCo
+    Warp specialises a solver kernel on it, so at least one module is new to this process): the recording
+    finds the scene's modules and loads none of them; ``load`` then loads them in 2 threads; the first run
+    of a jitted OSC_POSE + GRIP policy step (2 worlds, 2 substeps) loads no module that was not loaded
+    already (MJX's own FFI module aside, which its lowering loads)."""
+    import warp as wp
+    from warp._src import context as wctx
+
+    from mjx_ctrl import mjwarp_precompile
+
+    mj = models.panda_cube()
+    arm, grip = models.panda_arms(mj)
+    stack = sim.Stack.of(mjx_ctrl.make("OSC_POSE", arm), mjx_ctrl.make("GRIP", grip))
+    m, d0 = mjwarp.put_model(mj), mjwarp.make_data(mj, 2, constraints_per_world=77)
+
+    def is_loaded(module, device, block_dim):
+        dev = wp.get_device(device)
+        return (dev.context, block_dim if block_dim is not None else module.options["block_dim"]) in module.execs
+
+    loads = mjwarp_precompile.record(mj, m, d0)
+    names = {mod.name for mod, _, _ in loads.items}
+    assert loads.device == "cpu" and len(names) >= 20, names
+    assert any("solver" in n for n in names) and any("narrowphase" in n for n in names), names
+    new = [it for it in loads.items if not is_loaded(*it)]
+    assert new, "every module was loaded before: the check below would pass without the precompile"
+    rep = mjwarp_precompile.load(loads, workers=2)
+    assert rep.modules == len(loads.items) and rep.workers == 2
+    assert all(is_loaded(*it) for it in loads.items)
+
+    def loaded():  # every (module, device, block_dim) this process has loaded (unique-module kernels too)
+        return {(mod.name, k) for mod in list(wctx.user_modules.values()) for k in list(mod.execs)
+                if not mod.name.startswith("mujoco.mjx.warp")}
+
+    def one(q):
+        d, st = sim.init(m, d0.replace(qpos=q), stack)
+        return sim.policy_step(m, d, stack, st, jnp.zeros(stack.action_dim), 2)[0].qpos
+
+    key = jnp.asarray(np.tile(mj.key_qpos[mj.key(models.SCENE_KEYFRAME).id], (2, 1)), jnp.float32)
+    compiled = jax.jit(jax.vmap(one)).lower(key).compile()
+    before = loaded()
+    q = compiled(key)
+    assert np.all(np.isfinite(np.asarray(q)))
+    assert loaded() == before, sorted(loaded() - before)
+    with pytest.raises(ValueError, match="workers"):
+        mjwarp_precompile.load(loads, workers=0)
+
+
+@needs_warp
 def test_split_step_follows_forward_then_step():
     """The default Warp substep (MuJoCo Warp's step1 / step2, smooth dynamics and solve once) and
     ``mjwarp.step_mode("forward")`` (mjx.forward + mjx.step, twice) give the same closed loop: Panda + table

@@ -2,6 +2,8 @@
 cannot run. (That it learns is ``test_envs.py::test_tiny_ppo_reach_learns``: the CLI's default trainer.)"""
 
 import gc
+import threading
+import time
 
 import jax
 import jax.numpy as jnp
@@ -71,11 +73,18 @@ def test_same_updates_as_brax_ppo_train():
         evals.append(act.lower(params, obs, jax.random.PRNGKey(0)).compile())
         thresholds.append(gc.get_threshold())
 
+    extra_threads = []
+
+    def extra():  # more compile work (MJX-Warp's kernels in mjx_ctrl.train): in a thread, joined before the env runs
+        time.sleep(0.5)
+        extra_threads.append(threading.get_ident())
+
     thresholds, suite_thresholds = [], gc.get_threshold()
     gc.set_threshold(700, 10, 10)  # Python's defaults: the trainer raises them while it traces, then restores them
     try:
         _, p_jit, m_jit = ppo_jit.train(**common, policy_params_fn=lambda s, mp, p: seen["jit"].append(s),
-                                        on_first_update=firsts.append, eval_compile_fn=eval_compile)
+                                        on_first_update=firsts.append, eval_compile_fn=eval_compile,
+                                        compile_fns={"extra": extra})
         assert thresholds == [gc_thresholds.TRACING] and gc.get_threshold() == (700, 10, 10), thresholds
     finally:
         gc.set_threshold(*suite_thresholds)
@@ -84,7 +93,8 @@ def test_same_updates_as_brax_ppo_train():
     assert seen["jit"] == seen["brax"] == [0, 640], seen
     assert len(evals) == 1 and len(firsts) == 1, (evals, firsts)
     t = firsts[0]
-    compiles = ("rollout_compiled_s", "init_compiled_s", "learn_compiled_s", "eval_compiled_s")
+    assert extra_threads and extra_threads[0] != threading.get_ident(), extra_threads
+    compiles = ("rollout_compiled_s", "init_compiled_s", "learn_compiled_s", "eval_compiled_s", "extra_compiled_s")
     assert set(t) == {"rollout_traced_s", "traced_s", "init_s", "first_update_s", *compiles}, t
     assert 0 < t["rollout_traced_s"] < t["traced_s"] < t["init_s"] < t["first_update_s"], t
     assert max(t[k] for k in compiles) < t["init_s"], t  # the env runs only once everything has compiled
@@ -95,6 +105,8 @@ def test_same_updates_as_brax_ppo_train():
         assert a.shape == b.shape and a.dtype == b.dtype
         np.testing.assert_allclose(a, b, rtol=2e-4, atol=2e-5 * (1.0 + float(np.max(np.abs(b)))))
     _, p_init, _ = ppo_jit.train(**{**common, "num_timesteps": 0})
+    with pytest.raises(ZeroDivisionError):  # a failed compile_fns entry is raised in the caller's thread
+        ppo_jit.train(**{**common, "num_timesteps": 0}, compile_fns={"bad": lambda: 1 / 0})
     for a, b in zip(jax.tree.leaves(p_init), jax.tree.leaves(p_jit)):
         moved = max(moved, float(np.max(np.abs(np.asarray(a) - np.asarray(b)))))
     assert moved > 1e-3  # the updates changed the params (the comparison above is not of two inits)

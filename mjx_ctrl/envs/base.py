@@ -286,6 +286,12 @@ class ControlledEnv(brax_base.Env):
         """The stack's first controller (the arm's)."""
         return self.stack.controllers[0]
 
+    @property
+    def warp_data(self):
+        """``impl="warp"``: the one-world ``mjx.Data`` every episode starts from (``mjwarp.make_data``'s
+        capacities for ``worlds`` envs); None on MJX-JAX."""
+        return self._data0
+
     def reset(self, rng: jax.Array) -> brax_base.State:
         """A new episode from ``rng`` (a PRNG key): :meth:`sample_init`, :meth:`init_data`, the prepared
         ``mjx.Data`` and fresh controller states (stiffness scaled by ``sys.ctrl_kp_scale``); reward, done and

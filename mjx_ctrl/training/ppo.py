@@ -73,6 +73,7 @@ def train(
     resume: Optional[str] = None,
     overlap_compile: bool = True,
     trainer: str = "auto",
+    warp_precompile: bool = True,
     **config_kwargs,
 ) -> runs.TrainResult:
     """Trains PPO on a task preset (``"reach"``, ``"reach_tiny"``, ``"pick_cube"``, ``"press"``).
@@ -109,6 +110,10 @@ def train(
     ``trainer``: ``"jit"`` (:mod:`~mjx_ctrl.training.ppo_jit`: one device, no domain randomization, the PPO
     settings of its ``SUPPORTED``; ValueError naming the field otherwise), ``"brax"`` (``ppo.train``), or
     ``"auto"`` (jit where it can run, else brax). Both give the same updates up to float rounding.
+
+    ``warp_precompile``: on an MJX-Warp env, compile MuJoCo Warp's kernels in parallel before the env first
+    runs (:mod:`mjx_ctrl.mjwarp_precompile`; in a thread beside XLA's compiles with the jit trainer, before
+    Brax's), instead of one module after the other inside the first step.
     """
     cfg = config if config is not None else config_lib.build_config(task_or_preset, **config_kwargs)
     devices = config_lib.local_devices(cfg.get("devices"))
@@ -237,6 +242,16 @@ def train(
                   flush=True)
             begin("training to the first eval")
 
+    warp_kernels = {}
+    if warp_precompile and getattr(env, "impl", "jax") == "warp":
+        from mjx_ctrl import mjwarp_precompile
+
+        def warp_kernels_fn():
+            rep = mjwarp_precompile.precompile(env.mj_model, env.sys, env.warp_data)
+            notes.append(f"MuJoCo Warp's kernels: {rep.modules} modules loaded in {rep.seconds:.1f} s "
+                         f"({rep.workers} threads)")
+
+        warp_kernels["warp"] = warp_kernels_fn
     common = dict(environment=env, episode_length=cfg["episode_length"], wrap_env_fn=envs.wrap_for_training,
                   network_factory=config_lib.network_factory(cfg["network"]), progress_fn=progress_fn,
                   policy_params_fn=policy_params_fn, restore_params=restore, **ppo_kw)
@@ -249,10 +264,13 @@ def train(
     try:
         if use_jit:
             make_policy, params, _ = ppo_jit.train(**common, on_first_update=first_update,
-                                                   eval_compile_fn=eval_compile_fn if overlap else None)
+                                                   eval_compile_fn=eval_compile_fn if overlap else None,
+                                                   compile_fns=warp_kernels)
         else:
             from brax.training.agents.ppo import train as ppo
 
+            for fn in warp_kernels.values():  # Brax's trainer compiles its programs on their first call
+                fn()
             make_policy, params, _ = ppo.train(
                 **common,
                 randomization_fn=randomization_fn,

@@ -224,6 +224,7 @@ def train(
     restore_params: Optional[Any] = None,
     on_first_update: Optional[Callable[[Dict[str, float]], None]] = None,
     eval_compile_fn: Optional[Callable[[Callable, Any], None]] = None,
+    compile_fns: Optional[Dict[str, Callable[[], Any]]] = None,
     learning_rate: float = 1e-4,
     **ppo_kwargs,
 ):
@@ -235,7 +236,10 @@ def train(
 
     ``restore_params``: ``(normalizer, policy, value)`` params to start from. ``eval_compile_fn(make_policy,
     params)``: compiles (without running) the caller's evaluation for params like these (``ShapeDtypeStruct``
-    leaves), in a thread beside the trainer's compiles. ``on_first_update(times)``: called once the first PPO
+    leaves), in a thread beside the trainer's compiles. ``compile_fns``: ``{name: fn}``, more compile work
+    that runs nothing on the device (e.g. MJX-Warp's kernels, :mod:`mjx_ctrl.mjwarp_precompile`), each
+    ``fn()`` in a thread from the start, joined with the compiles (``<name>_compiled_s`` in the times).
+    ``on_first_update(times)``: called once the first PPO
     update has run, with seconds since this call began: ``rollout_traced_s`` (the rollout traced and
     lowered), ``traced_s`` (init and learn too), ``rollout_compiled_s``, ``init_compiled_s``,
     ``learn_compiled_s``, ``eval_compiled_s`` (each compile finished; they run in threads, beside each other
@@ -281,8 +285,8 @@ def train(
     # reuses that trace), then the init and the learn, then the caller's evaluation in its thread (no two
     # traces at once). Each compiles in a thread once lowered.
     with gc_thresholds.fewer_collections():  # shorter traces (mjx_ctrl/gc_thresholds.py)
+        threads = [in_thread(name, fn) for name, fn in (compile_fns or {}).items()]
         s_shape, e_shape, k_shape = jax.eval_shape(programs.init, key)
-        threads = []
         if num_timesteps > 0:
             k0_shape = jax.eval_shape(programs.epoch_key, k_shape)[1]
             threads.append(compile_in_thread("rollout", programs.rollout.lower(s_shape, e_shape, k0_shape)))

@@ -1,0 +1,152 @@
+"""MuJoCo Warp's kernels compiled in parallel, before a Warp program first runs.
+
+Warp compiles a module (one CUDA or CPU compile unit) the first time one of its kernels launches. Under
+MJX-Warp that happens inside the first execution of a jitted program, one module after the other: the
+Panda + table + cube scene launches 40 of them (~35 s on a 2-core CPU with Warp's kernel cache empty; on
+a GPU host Warp's first compile took ~50-60 s). :func:`record` finds the modules a scene's physics
+launches by running MuJoCo Warp's ``forward`` / ``step1`` / ``step2`` once on a one-world data with the
+model's options and constraint capacity, with module loading recorded instead of done, so no kernel runs.
+:func:`load` then loads them in a thread pool (Warp's compiler, NVRTC or LLVM, runs outside Python's
+GIL): each is compiled, or read from Warp's kernel cache, and the program's launches find it loaded.
+:func:`precompile` is the two in one call.
+
+Call it before the program first runs and not while one runs: two threads loading the same module would
+both compile it. ``mjx_ctrl.train`` does so for a Warp env, in a thread beside XLA's compiles.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import os
+import threading
+import time
+import warnings
+from typing import Any, NamedTuple, Optional, Sequence
+
+import mujoco
+
+__all__ = ["Loads", "Report", "functions_for", "load", "precompile", "record"]
+
+
+class Loads(NamedTuple):
+    """The module loads a scene's Warp physics makes: ``(module, device, block_dim)`` each."""
+
+    items: tuple
+    device: str
+
+
+class Report(NamedTuple):
+    """What :func:`load` did: ``modules`` loaded (compiled or read from Warp's cache) in ``seconds``."""
+
+    modules: int
+    seconds: float
+    workers: int
+
+
+def functions_for(m) -> tuple:
+    """The MuJoCo Warp functions ``mjx_ctrl``'s loop calls for the MJX-Warp model ``m``: ``forward`` (a
+    reset, :func:`mjx_ctrl.mjwarp.prepare`) and the substep's ``step1`` / ``step2`` (``"split"``) or
+    ``step`` (``"forward"``; :func:`mjx_ctrl.mjwarp.step_mode`)."""
+    from mjx_ctrl import mjwarp
+
+    return ("forward", "step1", "step2") if mjwarp._split(m) else ("forward", "step")
+
+
+def _device(d) -> str:
+    import jax
+
+    leaf = next(x for x in jax.tree.leaves(d) if hasattr(x, "devices"))
+    dev = next(iter(leaf.devices()))
+    return "cpu" if dev.platform == "cpu" else f"cuda:{getattr(dev, 'local_hardware_id', 0) or 0}"
+
+
+def record(mj: mujoco.MjModel, m, d, functions: Optional[Sequence[str]] = None) -> Loads:
+    """The module loads of ``functions`` (default :func:`functions_for`) on MJX-Warp model ``m`` and data
+    ``d`` (``mjx_ctrl.mjwarp.put_model`` / ``make_data`` of ``mj``): MuJoCo Warp's functions run on a
+    one-world copy with ``m``'s Warp options and ``d``'s constraint rows per world (kernels are specialised
+    on both), every ``Module.load`` of this thread recorded and skipped (a launch without a loaded module
+    returns without running), ``wp.capture_while`` / ``capture_if`` bodies run once. Other threads load as
+    usual meanwhile. RuntimeWarning and the loads found so far if MuJoCo Warp fails on the way."""
+    import warp as wp
+    from warp._src import context as wctx
+
+    from mujoco.mjx.third_party import mujoco_warp as mjw
+
+    functions = tuple(functions or functions_for(m))
+    device = _device(d)
+    me = threading.get_ident()
+    found: dict = {}
+    orig_load, orig_while, orig_if = wctx.Module.load, wp.capture_while, wp.capture_if
+
+    def load_(self, dev, block_dim=None, *args, **kwargs):
+        if threading.get_ident() != me:
+            return orig_load(self, dev, block_dim, *args, **kwargs)
+        found.setdefault((id(self), str(dev), block_dim), (self, str(dev), block_dim))
+        return None
+
+    def while_(condition, while_body, stream=None, **kwargs):
+        if threading.get_ident() != me:
+            return orig_while(condition, while_body, stream=stream, **kwargs)
+        while_body(**kwargs)
+
+    def if_(condition, on_true=None, on_false=None, stream=None, **kwargs):
+        if threading.get_ident() != me:
+            return orig_if(condition, on_true=on_true, on_false=on_false, stream=stream, **kwargs)
+        for branch in (on_true, on_false):
+            if callable(branch):
+                branch(**kwargs)
+
+    scope = wp.ScopedDevice(device) if str(wp.get_device()) != device else _Nothing()
+    wctx.Module.load, wp.capture_while, wp.capture_if = load_, while_, if_
+    try:
+        with scope:
+            mw = mjw.put_model(mj)
+            for k, v in _fields(m.opt._impl).items():  # the options MJX hands MuJoCo Warp (its shim does alike)
+                if hasattr(mw.opt, k):
+                    setattr(mw.opt, k, v)
+            impl = d._impl
+            njmax = int(impl.njmax)
+            naconmax = min(int(impl.naconmax), 4 * max(1, njmax))
+            dw = mjw.put_data(mj, mujoco.MjData(mj), nworld=1, njmax=njmax, naconmax=naconmax,
+                              naccdmax=min(int(getattr(impl, "naccdmax", naconmax)), naconmax))
+            for name in functions:
+                getattr(mjw, name)(mw, dw)
+    except Exception as e:  # a MuJoCo Warp this recording does not fit: the program compiles lazily, as before
+        warnings.warn(f"mjx_ctrl.mjwarp_precompile: recording stopped ({type(e).__name__}: {e}); "
+                      f"{len(found)} module(s) found", RuntimeWarning, stacklevel=2)
+    finally:
+        wctx.Module.load, wp.capture_while, wp.capture_if = orig_load, orig_while, orig_if
+    return Loads(tuple(found.values()), device)
+
+
+def load(loads: Loads, workers: Optional[int] = None) -> Report:
+    """Load (compile, or read from Warp's kernel cache) every module of ``loads`` in ``workers`` threads
+    (default: the CPU count, at most 32)."""
+    from warp._src import context as wctx
+
+    n = int(workers) if workers is not None else min(32, os.cpu_count() or 1)
+    if n < 1:
+        raise ValueError(f"workers: expected at least 1, got {workers}")
+    t = time.time()
+    with concurrent.futures.ThreadPoolExecutor(n) as pool:
+        list(pool.map(lambda it: wctx.Module.load(it[0], it[1], it[2]), loads.items))
+    return Report(len(loads.items), time.time() - t, n)
+
+
+def precompile(mj: mujoco.MjModel, m, d, functions: Optional[Sequence[str]] = None,
+               workers: Optional[int] = None) -> Report:
+    """:func:`record` then :func:`load`: compile the kernels ``m`` / ``d``'s physics will launch, in parallel."""
+    return load(record(mj, m, d, functions), workers)
+
+
+def _fields(x) -> dict[str, Any]:
+    names = getattr(type(x), "__dataclass_fields__", None) or getattr(x, "__dict__", {})
+    return {k: getattr(x, k) for k in names}
+
+
+class _Nothing:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
