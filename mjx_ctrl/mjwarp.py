@@ -21,7 +21,8 @@ one device's worlds.)
 Limits: gradients do not pass Warp's FFI (differentiate on ``impl="jax"``, :mod:`mjx_ctrl.differentiable`);
 the mass matrix comes back in MuJoCo's compressed row format with a dense Jacobian model, which
 :func:`mjx_ctrl.arm.read` expands (:func:`dense_mass_matrix`). Warp compiles its kernels on first use
-(~45-60 s on a 2-core CPU, then cached by Warp on disk).
+(~35-60 s on a 2-core CPU, then cached by Warp on disk), one module after the other;
+:mod:`mjx_ctrl.mjwarp_precompile` compiles them in parallel before a program first runs.
 """
 
 from __future__ import annotations
