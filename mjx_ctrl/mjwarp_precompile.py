@@ -2,8 +2,8 @@
 
 Warp compiles a module (one CUDA or CPU compile unit) the first time one of its kernels launches. Under
 MJX-Warp that happens inside the first execution of a jitted program, one module after the other: the
-Panda + table + cube scene launches 40 of them (~35 s on a 2-core CPU with Warp's kernel cache empty; on
-a GPU host Warp's first compile took ~50-60 s). :func:`record` finds the modules a scene's physics
+Panda + table + cube scene launches 40 of them (33-35 s on a 2-core CPU with Warp's kernel cache empty,
+18 s with :func:`precompile` in 2 threads; on a GPU host Warp's first compile took ~50-60 s). :func:`record` finds the modules a scene's physics
 launches by running MuJoCo Warp's ``forward`` / ``step1`` / ``step2`` once on a one-world data with the
 model's options and constraint capacity, with module loading recorded instead of done, so no kernel runs.
 :func:`load` then loads them in a thread pool (Warp's compiler, NVRTC or LLVM, runs outside Python's
