@@ -3,9 +3,10 @@
 Warp compiles a module (one CUDA or CPU compile unit) the first time one of its kernels launches. Under
 MJX-Warp that happens inside the first execution of a jitted program, one module after the other: the
 Panda + table + cube scene launches 40 of them (33-35 s on a 2-core CPU with Warp's kernel cache empty,
-18 s with :func:`precompile` in 2 threads; on a GPU host Warp's first compile took ~50-60 s). :func:`record` finds the modules a scene's physics
-launches by running MuJoCo Warp's ``forward`` / ``step1`` / ``step2`` once on a one-world data with the
-model's options and constraint capacity, with module loading recorded instead of done, so no kernel runs.
+18 s with :func:`precompile` in 2 threads; on a GPU host Warp's first compile took ~50-60 s).
+:func:`record` finds the modules a scene's physics launches by running MuJoCo Warp's ``forward`` /
+``step1`` / ``step2`` once on a one-world data with the model's options and constraint capacity, with
+module loading recorded instead of done, so no kernel runs.
 :func:`load` then loads them in a thread pool (Warp's compiler, NVRTC or LLVM, runs outside Python's
 GIL): each is compiled, or read from Warp's kernel cache, and the program's launches find it loaded.
 :func:`precompile` is the two in one call.
@@ -17,6 +18,7 @@ both compile it. ``mjx_ctrl.train`` does so for a Warp env, in a thread beside X
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import os
 import threading
 import time
@@ -96,7 +98,7 @@ def record(mj: mujoco.MjModel, m, d, functions: Optional[Sequence[str]] = None) 
             if callable(branch):
                 branch(**kwargs)
 
-    scope = wp.ScopedDevice(device) if str(wp.get_device()) != device else _Nothing()
+    scope = wp.ScopedDevice(device) if str(wp.get_device()) != device else contextlib.nullcontext()
     wctx.Module.load, wp.capture_while, wp.capture_if = load_, while_, if_
     try:
         with scope:
@@ -106,7 +108,7 @@ def record(mj: mujoco.MjModel, m, d, functions: Optional[Sequence[str]] = None) 
                     setattr(mw.opt, k, v)
             impl = d._impl
             njmax = int(impl.njmax)
-            naconmax = min(int(impl.naconmax), 4 * max(1, njmax))
+            naconmax = min(int(impl.naconmax), 4 * max(1, njmax))  # one world's worth: sizes, not kernels
             dw = mjw.put_data(mj, mujoco.MjData(mj), nworld=1, njmax=njmax, naconmax=naconmax,
                               naccdmax=min(int(getattr(impl, "naccdmax", naconmax)), naconmax))
             for name in functions:
@@ -129,7 +131,7 @@ def load(loads: Loads, workers: Optional[int] = None) -> Report:
         raise ValueError(f"workers: expected at least 1, got {workers}")
     t = time.time()
     with concurrent.futures.ThreadPoolExecutor(n) as pool:
-        list(pool.map(lambda it: wctx.Module.load(it[0], it[1], it[2]), loads.items))
+        list(pool.map(lambda it: wctx.Module.load(*it), loads.items))
     return Report(len(loads.items), time.time() - t, n)
 
 
@@ -143,10 +145,3 @@ def _fields(x) -> dict[str, Any]:
     names = getattr(type(x), "__dataclass_fields__", None) or getattr(x, "__dict__", {})
     return {k: getattr(x, k) for k in names}
 
-
-class _Nothing:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False

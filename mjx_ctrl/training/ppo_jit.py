@@ -239,11 +239,11 @@ def train(
     leaves), in a thread beside the trainer's compiles. ``compile_fns``: ``{name: fn}``, more compile work
     that runs nothing on the device (e.g. MJX-Warp's kernels, :mod:`mjx_ctrl.mjwarp_precompile`), each
     ``fn()`` in a thread from the start, joined with the compiles (``<name>_compiled_s`` in the times).
-    ``on_first_update(times)``: called once the first PPO
-    update has run, with seconds since this call began: ``rollout_traced_s`` (the rollout traced and
-    lowered), ``traced_s`` (init and learn too), ``rollout_compiled_s``, ``init_compiled_s``,
-    ``learn_compiled_s``, ``eval_compiled_s`` (each compile finished; they run in threads, beside each other
-    and the tracing), ``init_s`` (init + reset run), ``first_update_s``.
+    ``on_first_update(times)``: called once the first PPO update has run, with seconds since this call
+    began: ``rollout_traced_s`` (the rollout traced and lowered), ``traced_s`` (init and learn too),
+    ``rollout_compiled_s``, ``init_compiled_s``, ``learn_compiled_s``, ``eval_compiled_s`` (each compile
+    finished; they run in threads, beside each other and the tracing), ``init_s`` (init + reset run),
+    ``first_update_s``.
 
     Nothing runs the environment before every compile has finished: MJX-Warp captures its kernels in CUDA
     graphs when a program first runs, and a program compiling beside it on the same GPU (XLA autotunes its
