@@ -3,7 +3,8 @@
 Warp compiles a module (one CUDA or CPU compile unit) the first time one of its kernels launches. Under
 MJX-Warp that happens inside the first execution of a jitted program, one module after the other: the
 Panda + table + cube scene launches 40 of them (33-35 s on a 2-core CPU with Warp's kernel cache empty,
-18 s with :func:`precompile` in 2 threads; on a GPU host Warp's first compile took ~50-60 s).
+18 s with :func:`precompile` in 2 threads; on an H100 host, Reach's first PPO update came 95.5 s after
+``mjx-ctrl train`` started, 33.5 s with it).
 :func:`record` finds the modules a scene's physics launches by running MuJoCo Warp's ``forward`` /
 ``step1`` / ``step2`` once on a one-world data with the model's options and constraint capacity, with
 module loading recorded instead of done, so no kernel runs.
@@ -67,8 +68,10 @@ def record(mj: mujoco.MjModel, m, d, functions: Optional[Sequence[str]] = None) 
     ``d`` (``mjx_ctrl.mjwarp.put_model`` / ``make_data`` of ``mj``): MuJoCo Warp's functions run on a
     one-world copy with ``m``'s Warp options and ``d``'s constraint rows per world (kernels are specialised
     on both), every ``Module.load`` of this thread recorded and skipped (a launch without a loaded module
-    returns without running), ``wp.capture_while`` / ``capture_if`` bodies run once. Other threads load as
-    usual meanwhile. RuntimeWarning and the loads found so far if MuJoCo Warp fails on the way."""
+    returns without running), ``wp.capture_while`` / ``capture_if`` bodies run once, and
+    ``wp.get_suggested_block_size`` on a GPU records its module's load and answers 256 threads on every SM
+    (the answer sizes launches, not kernels). Other threads load as usual meanwhile. RuntimeWarning and the
+    loads found so far if MuJoCo Warp fails on the way."""
     import warp as wp
     from warp._src import context as wctx
 
@@ -79,6 +82,7 @@ def record(mj: mujoco.MjModel, m, d, functions: Optional[Sequence[str]] = None) 
     me = threading.get_ident()
     found: dict = {}
     orig_load, orig_while, orig_if = wctx.Module.load, wp.capture_while, wp.capture_if
+    orig_suggest = wp.get_suggested_block_size
 
     def load_(self, dev, block_dim=None, *args, **kwargs):
         if threading.get_ident() != me:
@@ -98,8 +102,18 @@ def record(mj: mujoco.MjModel, m, d, functions: Optional[Sequence[str]] = None) 
             if callable(branch):
                 branch(**kwargs)
 
+    def suggest_(kernel, device=None, *args, **kwargs):
+        if threading.get_ident() != me:
+            return orig_suggest(kernel, device, *args, **kwargs)
+        dev = wctx.runtime.get_device(device)
+        if not dev.is_cuda:
+            return orig_suggest(kernel, device, *args, **kwargs)  # (1, 1), no module loaded
+        kernel.module.load(dev)  # what Warp's occupancy query loads (recorded)
+        return 256, max(1, int(getattr(dev, "sm_count", 1) or 1))
+
     scope = wp.ScopedDevice(device) if str(wp.get_device()) != device else contextlib.nullcontext()
     wctx.Module.load, wp.capture_while, wp.capture_if = load_, while_, if_
+    wp.get_suggested_block_size = suggest_
     try:
         with scope:
             mw = mjw.put_model(mj)
@@ -118,6 +132,7 @@ def record(mj: mujoco.MjModel, m, d, functions: Optional[Sequence[str]] = None) 
                       f"{len(found)} module(s) found", RuntimeWarning, stacklevel=2)
     finally:
         wctx.Module.load, wp.capture_while, wp.capture_if = orig_load, orig_while, orig_if
+        wp.get_suggested_block_size = orig_suggest
     return Loads(tuple(found.values()), device)
 
 
