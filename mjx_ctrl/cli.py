@@ -289,7 +289,8 @@ def _evaluate(args) -> int:
 
     with progress.Status(f"evaluating {args.dir}: compiling and running {args.episodes or 'the preset'} episodes"):
         stats = train.evaluate(args.dir, num_episodes=args.episodes, seed=args.seed,
-                               deterministic=not args.stochastic, devices=args.devices)
+                               deterministic=not args.stochastic, devices=args.devices,
+                               warp_precompile=not args.no_warp_precompile)
     print(f"{args.dir}: success rate {stats['success_rate']:.1%} (at the last step {stats['final_success_rate']:.1%}),"
           f" return {stats['return_mean']:.3f} ± {stats['return_std']:.3f} over {stats['episodes']} episodes")
     if args.json:
@@ -379,6 +380,9 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--json", action="store_true", help="also print the numbers as JSON")
     ev.add_argument("--video", action="store_true", help="also render one episode to DIR/rollout.gif")
     ev.add_argument("--fast-compile", action="store_true")
+    ev.add_argument("--no-warp-precompile", action="store_true",
+                    help="MJX-Warp: let Warp compile its kernels one module after the other in the first step, "
+                         "instead of in parallel threads beside XLA's compile of the evaluation")
     _gpu_args(ev)
     _cache_args(ev)
     return p

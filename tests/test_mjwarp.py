@@ -374,6 +374,46 @@ def test_a_warp_run_loads_on_jax_where_warp_is_missing(tmp_path, monkeypatch):
     assert runs.load_run(str(tmp_path))[0].impl == "warp"
 
 
+@needs_warp
+def test_evaluate_on_warp_precompiles_beside_the_eval_compile(tmp_path, monkeypatch):
+    """``train.evaluate`` of a Warp run compiles MuJoCo Warp's kernels (mjwarp_precompile, the real one) in
+    another thread while XLA compiles the evaluation, then runs it; its error reaches the caller;
+    ``warp_precompile=False`` skips it."""
+    import threading
+
+    from mjx_ctrl import mjwarp_precompile, train
+    from mjx_ctrl.training import runs
+
+    cfg = train.build_config("reach_tiny", impl="warp", num_envs=2, env_overrides={"substeps": 2})
+    env = train.make_env(cfg["task"], **cfg["env"])
+    nets = train.network_factory(cfg["network"])(env.observation_size, env.action_size)
+    from brax.training import acme
+
+    keys = jax.random.split(jax.random.PRNGKey(0))
+    norm = acme.running_statistics.init_state(acme.specs.Array((env.observation_size,), jnp.float32))
+    runs.save_checkpoint(str(tmp_path), cfg, (norm, nets.policy_network.init(keys[0]),
+                                              nets.value_network.init(keys[1])), [])
+    calls, real = [], mjwarp_precompile.precompile
+
+    def spy(mj, m, d, *args, **kwargs):
+        calls.append((threading.current_thread() is threading.main_thread(), int(d._impl.njmax)))
+        return real(mj, m, d, *args, **kwargs)
+
+    monkeypatch.setattr(mjwarp_precompile, "precompile", spy)
+    stats = train.evaluate(str(tmp_path), num_episodes=2, episode_length=2)
+    assert calls == [(False, int(env.warp_data._impl.njmax))], calls
+    assert stats["episodes"] == 2 and np.isfinite(stats["return_mean"]) and stats["eval_time_s"] > 0
+    train.evaluate(str(tmp_path), num_episodes=2, episode_length=2, warp_precompile=False)
+    assert len(calls) == 1
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("kernel compile failed")
+
+    monkeypatch.setattr(mjwarp_precompile, "precompile", broken)
+    with pytest.raises(RuntimeError, match="kernel compile failed"):
+        train.evaluate(str(tmp_path), num_episodes=2, episode_length=2)
+
+
 def test_tree_where_keeps_all_world_buffers():
     """``mjwarp.tree_where``: per-env ``where`` on leaves with the batch axis; Warp's all-worlds fields (by
     name), scalars and leaves of another leading size come from ``old``."""

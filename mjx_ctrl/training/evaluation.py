@@ -6,6 +6,7 @@ Success rate = ``eval/episode_solved``: the fraction of eval episodes with at le
 
 from __future__ import annotations
 
+import threading
 import time
 from typing import Any, Dict, Optional
 
@@ -37,6 +38,7 @@ def evaluate(
     deterministic: bool = True,
     episode_length: Optional[int] = None,
     devices: Optional[int] = None,
+    warp_precompile: bool = True,
 ) -> Dict[str, float]:
     """Success rate and return of a policy: ``run`` is a run directory or a
     :class:`~mjx_ctrl.training.runs.TrainResult`.
@@ -46,7 +48,9 @@ def evaluate(
     step), ``return_mean``/``return_std``, ``final_distance_mean`` (m: EE-target distance for reach,
     EE-cube for pick_cube), ``episodes``, ``eval_time_s`` (compilation included on a first call).
     ``devices``: the episodes are split over this many local devices (default all; ``num_episodes`` must be a
-    multiple of it).
+    multiple of it). ``warp_precompile``: on an MJX-Warp env, MuJoCo Warp's kernels compile in parallel
+    threads while XLA compiles the evaluation (:mod:`mjx_ctrl.mjwarp_precompile`), not one after the other
+    in its first run.
     """
     if isinstance(run, runs.TrainResult):
         env, cfg, params, make_policy = run.env, run.config, run.params, run.make_policy
@@ -56,7 +60,40 @@ def evaluate(
         env = config.make_env(cfg["task"], **{**cfg["env"], "worlds": int(num_episodes)})
     T = int(episode_length or cfg["episode_length"])
     fn = make_evaluator(env, make_policy, num_episodes, T, deterministic, devices=config.local_devices(devices))
-    return fn(strong(params), jax.random.PRNGKey(seed))
+    params, key = strong(params), jax.random.PRNGKey(seed)
+    if warp_precompile and getattr(env, "impl", "jax") == "warp":
+        t0 = time.time()
+        _beside(lambda: _warp_kernels(env), lambda: fn.precompile(params, key))
+        stats = fn(params, key)
+        return dict(stats, eval_time_s=time.time() - t0)
+    return fn(params, key)
+
+
+def _warp_kernels(env) -> None:
+    from mjx_ctrl import mjwarp_precompile
+
+    mjwarp_precompile.precompile(env.mj_model, env.sys, env.warp_data)
+
+
+def _beside(side, main) -> None:
+    """``side()`` in a thread while ``main()`` runs here (both compile, neither runs the env); an error
+    of either is raised here once both have ended."""
+    err: list = []
+
+    def go():
+        try:
+            side()
+        except BaseException as e:  # noqa: BLE001  (raised in the caller below)
+            err.append(e)
+
+    th = threading.Thread(target=go, name="mjx_ctrl-warp-precompile", daemon=True)
+    th.start()
+    try:
+        main()
+    finally:
+        th.join()
+    if err:
+        raise err[0]
 
 
 def make_evaluator(env, make_policy, num_episodes: int, episode_length: int, deterministic: bool = True,
