@@ -14,11 +14,17 @@ import os
 # 0 on top (the suite is compile-bound; XLA's own HLO passes still run): pytest 917 -> 766 s (2026-12-24),
 # CPU time 28.1 -> 21.3 min, the compiled programs running several times slower (the tiny PPO run's training
 # steps 7x: test_tiny_ppo_reach_learns, which is run-bound, drops it, optimised_env: 219 -> 104 s; pytest 647 s).
+# XLA:CPU's pre-thunk runtime (one LLVM module a program) on top: its thunk runtime builds an IR emitter for
+# every kernel, and each of those walks the whole module (GatherComputationsByAllocationType: a third of the
+# XLA time of the cube-scene gradient under perf), so emitting scales with kernels x computations. The cube
+# scene's gradient compile 75-96 -> 51-59 s (alternated, 2026-12-24); the UR5e gradient and the Warp closed
+# loops 149 -> 114 s. The run-bound subprocess keeps the thunk runtime too (MJX's solve runs slower without).
 # None of these changes what a program computes beyond float rounding. MJX_CTRL_TEST_XLA_DEFAULTS=1: XLA's
 # defaults (and mjx_ctrl's flags).
 OPT_LEVEL_0 = "--xla_backend_optimization_level=0"
+NO_THUNKS = "--xla_cpu_use_thunk_runtime=false"
 TEST_XLA_FLAGS = ("--xla_disable_hlo_passes=simplify-while-loops,gather_expander",
-                  "--xla_llvm_disable_expensive_passes=true", OPT_LEVEL_0)
+                  "--xla_llvm_disable_expensive_passes=true", OPT_LEVEL_0, NO_THUNKS)
 if not os.environ.get("MJX_CTRL_TEST_XLA_DEFAULTS"):
     _have = os.environ.get("XLA_FLAGS", "")
     os.environ["XLA_FLAGS"] = " ".join([_have] + [f for f in TEST_XLA_FLAGS if f.split("=")[0] not in _have]).strip()
@@ -26,8 +32,8 @@ if not os.environ.get("MJX_CTRL_TEST_XLA_DEFAULTS"):
 
 def optimised_env() -> dict:
     """``os.environ`` for a subprocess whose compiled programs must run at full speed: without LLVM's
-    optimisation level 0 (the other test flags kept)."""
-    flags = " ".join(f for f in os.environ.get("XLA_FLAGS", "").split() if f != OPT_LEVEL_0)
+    optimisation level 0 and the pre-thunk runtime (the other test flags kept)."""
+    flags = " ".join(f for f in os.environ.get("XLA_FLAGS", "").split() if f not in (OPT_LEVEL_0, NO_THUNKS))
     return dict(os.environ, XLA_FLAGS=flags)
 
 
