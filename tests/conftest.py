@@ -23,6 +23,7 @@ import os
 # defaults (and mjx_ctrl's flags).
 OPT_LEVEL_0 = "--xla_backend_optimization_level=0"
 NO_THUNKS = "--xla_cpu_use_thunk_runtime=false"
+THUNKS = "--xla_cpu_use_thunk_runtime=true"  # named, so a subprocess that imports conftest keeps it
 TEST_XLA_FLAGS = ("--xla_disable_hlo_passes=simplify-while-loops,gather_expander",
                   "--xla_llvm_disable_expensive_passes=true", OPT_LEVEL_0, NO_THUNKS)
 if not os.environ.get("MJX_CTRL_TEST_XLA_DEFAULTS"):
@@ -33,8 +34,15 @@ if not os.environ.get("MJX_CTRL_TEST_XLA_DEFAULTS"):
 def optimised_env() -> dict:
     """``os.environ`` for a subprocess whose compiled programs must run at full speed: without LLVM's
     optimisation level 0 and the pre-thunk runtime (the other test flags kept)."""
-    flags = " ".join(f for f in os.environ.get("XLA_FLAGS", "").split() if f not in (OPT_LEVEL_0, NO_THUNKS))
-    return dict(os.environ, XLA_FLAGS=flags)
+    flags = [f for f in os.environ.get("XLA_FLAGS", "").split() if f not in (OPT_LEVEL_0, NO_THUNKS)]
+    return dict(os.environ, XLA_FLAGS=" ".join(flags + [THUNKS]))
+
+
+def host_devices_flags(n: int) -> str:
+    """``XLA_FLAGS`` for a subprocess on ``n`` forced CPU host devices: the test flags but the pre-thunk
+    runtime, which runs no collectives (the multi-device PPO's all-reduce), and the device count."""
+    flags = [f for f in os.environ.get("XLA_FLAGS", "").split() if f != NO_THUNKS]
+    return " ".join(flags + [THUNKS, f"--xla_force_host_platform_device_count={n}"])
 
 
 # One persistent compilation cache for the whole run (both xdist workers, notebook kernels, CLI subprocesses:

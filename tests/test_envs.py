@@ -23,7 +23,7 @@ from brax.io import mjcf
 import mjx_ctrl
 from mjx_ctrl import envs, models
 from mjx_ctrl.envs import _brax_compat
-from conftest import optimised_env, render_rollout_frames
+from conftest import host_devices_flags, optimised_env, render_rollout_frames
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -342,7 +342,7 @@ def test_brax_compat_shim_on_two_cpu_devices():
         _shim_check(jax.local_devices())
         print("ok")
     """)
-    env = dict(os.environ, XLA_FLAGS=(os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=2").strip())
+    env = dict(os.environ, XLA_FLAGS=host_devices_flags(2))
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0 and "ok" in out.stdout, out.stderr[-3000:]
 

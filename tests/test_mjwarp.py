@@ -20,7 +20,7 @@ from mujoco import mjx
 
 import mjx_ctrl
 from mjx_ctrl import mjwarp, models, sim, states
-from conftest import precision, render_rollout_frames
+from conftest import host_devices_flags, precision, render_rollout_frames
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 needs_warp = pytest.mark.skipif(not mjwarp.installed(), reason="warp-lang not installed: pip install 'mjx_ctrl[warp]'")
@@ -529,8 +529,7 @@ def test_sharded_loop_on_warp_equals_one_device():
         from tests.test_mjwarp import _sharded_check
         print("RESULT " + json.dumps(_sharded_check()))
     """)
-    env = dict(os.environ, JAX_PLATFORMS="cpu",
-               XLA_FLAGS=(os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=2").strip())
+    env = dict(os.environ, JAX_PLATFORMS="cpu", XLA_FLAGS=host_devices_flags(2))
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     lines = [x for x in r.stdout.splitlines() if x.startswith("RESULT ")]
     assert r.returncode == 0 and lines, r.stdout[-2000:] + r.stderr[-3000:]

@@ -151,8 +151,9 @@ def _checks(ppo: bool = True) -> None:  # runs in the subprocess; ppo=False: the
 
 @pytest.fixture(scope="module")
 def result():
-    flags = " ".join([os.environ.get("XLA_FLAGS", ""), f"--xla_force_host_platform_device_count={N_DEV}",
-                      *FAST_COMPILE])
+    from conftest import host_devices_flags  # here, not at the top: the subprocess imports this module
+
+    flags = " ".join([host_devices_flags(N_DEV), *FAST_COMPILE])
     env = dict(os.environ, XLA_FLAGS=flags.strip(), JAX_PLATFORMS="cpu",
                PYTHONPATH=os.pathsep.join(p for p in (ROOT, os.environ.get("PYTHONPATH", "")) if p))
     r = subprocess.run([sys.executable, "-c", "from tests.test_sharding import _checks; _checks()"], cwd=ROOT,
