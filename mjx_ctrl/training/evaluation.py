@@ -63,16 +63,18 @@ def evaluate(
     params, key = strong(params), jax.random.PRNGKey(seed)
     if warp_precompile and getattr(env, "impl", "jax") == "warp":
         t0 = time.time()
-        _beside(lambda: _warp_kernels(env), lambda: fn.precompile(params, key))
+        _beside(lambda: warp_kernels(env), lambda: fn.precompile(params, key))
         stats = fn(params, key)
         return dict(stats, eval_time_s=time.time() - t0)
     return fn(params, key)
 
 
-def _warp_kernels(env) -> None:
+def warp_kernels(env):
+    """MuJoCo Warp's kernels of an MJX-Warp ``env`` compiled in parallel threads
+    (:func:`mjx_ctrl.mjwarp_precompile.precompile`); its ``Report``."""
     from mjx_ctrl import mjwarp_precompile
 
-    mjwarp_precompile.precompile(env.mj_model, env.sys, env.warp_data)
+    return mjwarp_precompile.precompile(env.mj_model, env.sys, env.warp_data)
 
 
 def _beside(side, main) -> None:

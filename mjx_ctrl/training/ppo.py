@@ -244,10 +244,8 @@ def train(
 
     warp_kernels = {}
     if warp_precompile and getattr(env, "impl", "jax") == "warp":
-        from mjx_ctrl import mjwarp_precompile
-
         def warp_kernels_fn():
-            rep = mjwarp_precompile.precompile(env.mj_model, env.sys, env.warp_data)
+            rep = evaluation.warp_kernels(env)
             notes.append(f"MuJoCo Warp's kernels: {rep.modules} modules loaded in {rep.seconds:.1f} s "
                          f"({rep.workers} threads)")
 
