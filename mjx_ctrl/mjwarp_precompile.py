@@ -4,12 +4,13 @@ Warp compiles a module (one CUDA or CPU compile unit) the first time one of its 
 MJX-Warp that happens inside the first execution of a jitted program, one module after the other: the
 Panda + table + cube scene launches 40 of them (33-35 s on a 2-core CPU with Warp's kernel cache empty,
 18 s with :func:`precompile` in 2 threads; on an H100 host, Reach's first PPO update came 95.5 s after
-``mjx-ctrl train`` started, 33.5 s with it).
+``mjx-ctrl train`` started, 30.6 s with it).
 :func:`record` finds the modules a scene's physics launches by running MuJoCo Warp's ``forward`` /
 ``step1`` / ``step2`` once on a one-world data with the model's options and constraint capacity, with
 module loading recorded instead of done, so no kernel runs.
 :func:`load` then loads them in a thread pool (Warp's compiler, NVRTC or LLVM, runs outside Python's
-GIL): each is compiled, or read from Warp's kernel cache, and the program's launches find it loaded.
+GIL): each is compiled, or read from Warp's kernel cache, and the program's launches find it loaded; a
+module name's loads run in one thread, one after the other (:func:`_groups`).
 :func:`precompile` is the two in one call.
 
 Call it before the program first runs and not while one runs: two threads loading the same module would
@@ -28,7 +29,7 @@ from typing import Any, NamedTuple, Optional, Sequence
 
 import mujoco
 
-__all__ = ["Loads", "Report", "functions_for", "load", "precompile", "record"]
+__all__ = ["MAX_WORKERS", "Loads", "Report", "functions_for", "load", "precompile", "record"]
 
 
 class Loads(NamedTuple):
@@ -136,17 +137,39 @@ def record(mj: mujoco.MjModel, m, d, functions: Optional[Sequence[str]] = None) 
     return Loads(tuple(found.values()), device)
 
 
+# Most threads :func:`load` starts by default. One H100 host (16 cores), PickCube's 44 module loads, Warp's
+# cache empty: 4 threads 22.8 s, 16 threads 38.0 s (every compile slowed: 367 s summed against 89 s); one H200
+# host (16 cores): 2 threads 33.0 s, 3 30.9 s, 6 28.2 s, 8 27.8 s.
+MAX_WORKERS = 8
+
+
+def _groups(items) -> list:
+    """``items`` grouped by module name, in first-seen order: MuJoCo Warp's kernel builders can make two
+    module objects of one name and content hash, and loading both at once compiled the same source twice
+    over, each 35-45 s instead of 2-5 s one after the other (one H100 and one H200 host)."""
+    groups: dict = {}
+    for it in items:
+        groups.setdefault(getattr(it[0], "name", id(it[0])), []).append(it)
+    return list(groups.values())
+
+
 def load(loads: Loads, workers: Optional[int] = None) -> Report:
     """Load (compile, or read from Warp's kernel cache) every module of ``loads`` in ``workers`` threads
-    (default: the CPU count, at most 32)."""
+    (default: the CPU count, at most :data:`MAX_WORKERS`); the loads of one module name run one after the
+    other in one thread (:func:`_groups`)."""
     from warp._src import context as wctx
 
-    n = int(workers) if workers is not None else min(32, os.cpu_count() or 1)
+    n = int(workers) if workers is not None else min(MAX_WORKERS, os.cpu_count() or 1)
     if n < 1:
         raise ValueError(f"workers: expected at least 1, got {workers}")
+
+    def group(items):
+        for it in items:
+            wctx.Module.load(*it)
+
     t = time.time()
     with concurrent.futures.ThreadPoolExecutor(n) as pool:
-        list(pool.map(lambda it: wctx.Module.load(*it), loads.items))
+        list(pool.map(group, _groups(loads.items)))
     return Report(len(loads.items), time.time() - t, n)
 
 

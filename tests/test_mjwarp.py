@@ -138,9 +138,9 @@ def test_closed_loop_on_warp_follows_jax(scene, T, S, ee_tol, q_tol):
 def test_precompile_loads_every_module_the_first_step_needs():
     """``mjwarp_precompile`` on the Panda + table + cube scene with an unusual constraint capacity (MuJoCo
     Warp specialises a solver kernel on it, so at least one module is new to this process): the recording
-    finds the scene's modules and loads none of them; ``load`` then loads them in 2 threads; the first run
-    of a jitted OSC_POSE + GRIP policy step (2 worlds, 2 substeps) loads no module that was not loaded
-    already (MJX's own FFI module aside, which its lowering loads)."""
+    finds the scene's modules and loads none of them; ``load`` then loads them in 2 threads (a module name's
+    loads in one, in turn); the first run of a jitted OSC_POSE + GRIP policy step (2 worlds, 2 substeps)
+    loads no module that was not loaded already (MJX's own FFI module aside, which its lowering loads)."""
     import warp as wp
     from warp._src import context as wctx
 
@@ -159,6 +159,9 @@ def test_precompile_loads_every_module_the_first_step_needs():
     names = {mod.name for mod, _, _ in loads.items}
     assert loads.device == "cpu" and len(names) >= 20, names
     assert any("solver" in n for n in names) and any("narrowphase" in n for n in names), names
+    groups = mjwarp_precompile._groups(loads.items)  # one thread loads a module name's loads in turn
+    assert sorted(id(it) for g in groups for it in g) == sorted(map(id, loads.items))
+    assert len(groups) == len(names) and all(len({it[0].name for it in g}) == 1 for g in groups)
     new = [it for it in loads.items if not is_loaded(*it)]
     assert new, "every module was loaded before: the check below would pass without the precompile"
     rep = mjwarp_precompile.load(loads, workers=2)

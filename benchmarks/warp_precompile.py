@@ -1,0 +1,94 @@
+"""MuJoCo Warp's kernels compiled before a task's first step: wall time, per-module times, and the kernels' speed.
+
+    WARP_CACHE_PATH=$(mktemp -d) python benchmarks/warp_precompile.py pick_cube --workers 8
+    WARP_CACHE_PATH=$(mktemp -d) python benchmarks/warp_precompile.py reach --workers 16 --no-group
+
+Builds the task's MJX-Warp env as ``mjx-ctrl train`` does (``--num-envs`` worlds, the task's own reset
+states), records its module loads (``mjx_ctrl.mjwarp_precompile.record``) and loads them in ``--workers``
+threads, each thread taking one job: a module name's loads in turn (``mjwarp_precompile``'s grouping, the
+default) or, with ``--no-group``, one load. Point ``WARP_CACHE_PATH`` at an empty folder for a first run's
+compile; run again on the same folder for the cached load. It prints
+
+* ``env``: imports and the env's construction (s, from the interpreter's start); ``record`` (s), modules;
+* ``load wall`` (s), the per-load times summed (s) and the six slowest loads (s, module name);
+* ``first step``: the jitted reset and one env step, traced, compiled and run (s);
+* ``step``: ``--reps`` times the mean of ``--steps`` env steps of every world, zero actions (ms, env steps/s).
+
+``--opt-level N`` sets ``warp.config.optimization_level`` (Warp's default: -O3 on CUDA, -O2 on CPUs).
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import os
+import time
+
+T0 = time.time()
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("task", choices=("reach", "pick_cube", "press"))
+    p.add_argument("--workers", type=int, default=8)
+    p.add_argument("--no-group", action="store_true", help="one job a load, not a module name's loads")
+    p.add_argument("--num-envs", type=int, default=4096)
+    p.add_argument("--opt-level", type=int, default=None)
+    p.add_argument("--steps", type=int, default=20)
+    p.add_argument("--reps", type=int, default=2)
+    a = p.parse_args()
+
+    import jax
+    import jax.numpy as jnp
+    import warp as wp
+    from warp._src import context as wctx
+
+    from mjx_ctrl import mjwarp_precompile
+    from mjx_ctrl.training import config as config_lib
+
+    if a.opt_level is not None:
+        wp.config.optimization_level = a.opt_level
+    wp.config.quiet = True
+    cfg = config_lib.build_config(a.task, num_envs=a.num_envs, impl="warp")
+    env = config_lib.make_env(cfg["task"], **cfg["env"])
+    t1 = time.time()
+    loads = mjwarp_precompile.record(env.mj_model, env.sys, env.warp_data)
+    t2 = time.time()
+    print(f"env {t1 - T0:.1f} s  record {t2 - t1:.2f} s  modules {len(loads.items)}  device {loads.device}")
+
+    times = []
+
+    def job(items):
+        for it in items:
+            s = time.time()
+            wctx.Module.load(*it)
+            times.append((time.time() - s, it[0].name))
+
+    jobs = [[it] for it in loads.items] if a.no_group else mjwarp_precompile._groups(loads.items)
+    with concurrent.futures.ThreadPoolExecutor(a.workers) as pool:
+        list(pool.map(job, jobs))
+    t3 = time.time()
+    times.sort(reverse=True)
+    top = ", ".join(f"{t:.1f} {n}" for t, n in times[:6])
+    print(f"load wall {t3 - t2:.1f} s  summed {sum(t for t, _ in times):.1f} s  ({a.workers} threads, "
+          f"{len(jobs)} jobs)  slowest: {top}")
+
+    keys = jax.random.split(jax.random.PRNGKey(0), a.num_envs)
+    reset, step = jax.jit(jax.vmap(env.reset)), jax.jit(jax.vmap(env.step))
+    state = reset(keys)
+    act = jnp.zeros((a.num_envs, env.action_size))
+    state = step(state, act)
+    jax.block_until_ready(state.obs)
+    print(f"first step {time.time() - t3:.1f} s")
+    for _ in range(a.reps):
+        s = time.time()
+        for _ in range(a.steps):
+            state = step(state, act)
+        jax.block_until_ready(state.obs)
+        dt = (time.time() - s) / a.steps
+        print(f"  step {dt * 1e3:.2f} ms = {a.num_envs / dt:,.0f} env steps/s")
+    print(f"total {time.time() - T0:.1f} s")
+
+
+if __name__ == "__main__":
+    main()
