@@ -4,5 +4,6 @@
 * :mod:`~mjx_ctrl.training.ppo`: training (evals, checkpoints, time limit, resume);
 * :mod:`~mjx_ctrl.training.evaluation`: success rate and return of a policy;
 * :mod:`~mjx_ctrl.training.runs`: run directories written and read back;
-* :mod:`~mjx_ctrl.training.plots` / :mod:`~mjx_ctrl.training.rendering`: reward curve, rollout GIF.
+* :mod:`~mjx_ctrl.training.plots` / :mod:`~mjx_ctrl.training.rendering`: reward curve, rollout GIF;
+* :mod:`~mjx_ctrl.training.background`: compiles in threads beside the caller's, errors raised in it.
 """

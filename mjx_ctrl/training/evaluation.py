@@ -6,7 +6,6 @@ Success rate = ``eval/episode_solved``: the fraction of eval episodes with at le
 
 from __future__ import annotations
 
-import threading
 import time
 from typing import Any, Dict, Optional
 
@@ -14,7 +13,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mjx_ctrl.training import config, runs
+from mjx_ctrl.training import background, config, runs
 
 
 def strong(tree: Any) -> Any:
@@ -80,22 +79,12 @@ def warp_kernels(env):
 def _beside(side, main) -> None:
     """``side()`` in a thread while ``main()`` runs here (both compile, neither runs the env); an error
     of either is raised here once both have ended."""
-    err: list = []
-
-    def go():
-        try:
-            side()
-        except BaseException as e:  # noqa: BLE001  (raised in the caller below)
-            err.append(e)
-
-    th = threading.Thread(target=go, name="mjx_ctrl-warp-precompile", daemon=True)
-    th.start()
+    job = background.Job(side, name="mjx_ctrl-warp-precompile")
     try:
         main()
     finally:
-        th.join()
-    if err:
-        raise err[0]
+        job.wait()
+    job.join()
 
 
 def make_evaluator(env, make_policy, num_episodes: int, episode_length: int, deterministic: bool = True,

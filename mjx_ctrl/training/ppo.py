@@ -9,7 +9,6 @@ module installs the stand-in from :mod:`mjx_ctrl.envs._brax_compat` only when ja
 
 from __future__ import annotations
 
-import threading
 import time
 from typing import Any, Callable, Dict, Optional
 
@@ -18,7 +17,7 @@ import numpy as np
 
 from mjx_ctrl import envs, progress as progress_lib
 from mjx_ctrl.envs import _brax_compat
-from mjx_ctrl.training import config as config_lib, evaluation, ppo_jit, runs
+from mjx_ctrl.training import background, config as config_lib, evaluation, ppo_jit, runs
 
 _brax_compat.install()
 
@@ -162,19 +161,11 @@ def train(
             shower(step0, entry)
 
     def resolve_pending():  # join the eval's compile, run the step-0 eval
-        if pending.get("thread") is not None:
-            pending["thread"].join()
-        if "error" in pending:
-            raise pending["error"]
+        if pending.get("job") is not None:
+            pending["job"].join()
         entry = record(0, pending["params"], pending["key"], pending["time"])
         pending.clear()
         show_first(entry)
-
-    def precompile(p, k):
-        try:
-            evaluator["fn"].precompile(p, k)
-        except BaseException as e:  # re-raised in the main thread by resolve_pending
-            pending["error"] = e
 
     def evaluator_for(make_policy):
         if "fn" not in evaluator:
@@ -195,8 +186,7 @@ def train(
             if use_jit:  # compiled beside the update (eval_compile_fn); runs after the first training chunk
                 begin("the first training update")
                 return
-            pending["thread"] = threading.Thread(target=precompile, args=(p, k), daemon=True)
-            pending["thread"].start()
+            pending["job"] = background.Job(lambda: evaluator["fn"].precompile(p, k), name="mjx_ctrl-eval-compile")
             begin("compiling the evaluation and the PPO training step (in parallel), then the first training "
                   "chunk")
             return

@@ -23,7 +23,6 @@ configuration can run here.
 from __future__ import annotations
 
 import functools
-import threading
 import time
 from typing import Any, Callable, Dict, NamedTuple, Optional
 
@@ -32,6 +31,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from mjx_ctrl import gc_thresholds
+from mjx_ctrl.training import background
 
 SUPPORTED = frozenset({
     "num_timesteps", "num_envs", "episode_length", "action_repeat", "learning_rate", "entropy_cost",
@@ -258,47 +258,38 @@ def train(
     updates_per_interval = int(np.ceil(num_timesteps / (intervals * per_update)))
     key = jax.random.PRNGKey(seed)
     times: Dict[str, float] = {}
-    compiled: Dict[str, Any] = {}
+    jobs: Dict[str, background.Job] = {}  # the compiles, and compile_fns' work, by name
 
     def in_thread(name, work):  # work() compiles (XLA releases the GIL while it does)
         def run():
-            try:
-                compiled[name] = work()
-                times[f"{name}_compiled_s"] = time.time() - t_start
-            except BaseException as e:  # re-raised in the calling thread
-                compiled.setdefault("error", e)
+            out = work()
+            times[f"{name}_compiled_s"] = time.time() - t_start
+            return out
 
-        th = threading.Thread(target=run, daemon=True)
-        th.start()
-        return th
+        jobs[name] = background.Job(run, name=f"mjx_ctrl-compile-{name}")
 
     def compile_in_thread(name, lowered):
-        return in_thread(name, lowered.compile)
-
-    def join(*threads):
-        for th in threads:
-            th.join()
-        if "error" in compiled:
-            raise compiled["error"]
+        in_thread(name, lowered.compile)
 
     # The rollout, the longest compile, is traced first (from the init's abstract output; the init's lowering
     # reuses that trace), then the init and the learn, then the caller's evaluation in its thread (no two
     # traces at once). Each compiles in a thread once lowered.
     with gc_thresholds.fewer_collections():  # shorter traces (mjx_ctrl/gc_thresholds.py)
-        threads = [in_thread(name, fn) for name, fn in (compile_fns or {}).items()]
+        for name, fn in (compile_fns or {}).items():
+            in_thread(name, fn)
         s_shape, e_shape, k_shape = jax.eval_shape(programs.init, key)
         if num_timesteps > 0:
             k0_shape = jax.eval_shape(programs.epoch_key, k_shape)[1]
-            threads.append(compile_in_thread("rollout", programs.rollout.lower(s_shape, e_shape, k0_shape)))
+            compile_in_thread("rollout", programs.rollout.lower(s_shape, e_shape, k0_shape))
             times["rollout_traced_s"] = time.time() - t_start
-        threads.append(compile_in_thread("init", programs.init.lower(key)))
+        compile_in_thread("init", programs.init.lower(key))
         if num_timesteps > 0:
             _, d_shape, ks_shape, _ = jax.eval_shape(programs.rollout, s_shape, e_shape, k0_shape)
-            threads.append(compile_in_thread("learn", programs.learn.lower(s_shape, d_shape, ks_shape)))
+            compile_in_thread("learn", programs.learn.lower(s_shape, d_shape, ks_shape))
             times["traced_s"] = time.time() - t_start
             if eval_compile_fn is not None:
-                threads.append(in_thread("eval", lambda: eval_compile_fn(programs.make_policy, _params(s_shape))))
-        join(*threads)
+                in_thread("eval", lambda: eval_compile_fn(programs.make_policy, _params(s_shape)))
+        compiled = dict(zip(jobs, background.join_all(jobs.values())))
     state, env_state, local_key = compiled["init"](key)
     if restore_params is not None:
         norm, policy, value = restore_params
