@@ -137,19 +137,20 @@ def record(mj: mujoco.MjModel, m, d, functions: Optional[Sequence[str]] = None) 
     return Loads(tuple(found.values()), device)
 
 
-# Most threads :func:`load` starts by default. One H100 host (16 cores), PickCube's 44 module loads, Warp's
-# cache empty: 4 threads 22.8 s, 16 threads 38.0 s (every compile slowed: 367 s summed against 89 s); one H200
-# host (16 cores): 2 threads 33.0 s, 3 30.9 s, 6 28.2 s, 8 27.8 s.
+# Most threads :func:`load` starts by default. PickCube's 44 module loads, Warp's cache empty, hosts of 16 cores:
+# one load a thread (before :func:`_groups`), 4 threads 22.8 s and 16 threads 38.0 s on an H100 host (every
+# compile slowed: 89 s summed against 367 s), 2/3/6/8 threads 33.0/30.9/28.2/27.8 s on an H200 host; grouped,
+# 8 threads 20.1 s and 16 threads 19.3 s on another H100 host (157 s summed against 281 s).
 MAX_WORKERS = 8
 
 
 def _groups(items) -> list:
     """``items`` grouped by module name, in first-seen order: MuJoCo Warp's kernel builders can make two
     module objects of one name and content hash, and loading both at once compiled the same source twice
-    over, each 35-45 s instead of 2-5 s one after the other (one H100 and one H200 host)."""
+    over, each 35-47 s instead of 2-5 s one after the other (two H100 hosts and one H200 host)."""
     groups: dict = {}
     for it in items:
-        groups.setdefault(getattr(it[0], "name", id(it[0])), []).append(it)
+        groups.setdefault(it[0].name, []).append(it)
     return list(groups.values())
 
 

@@ -43,3 +43,24 @@ def test_join_all_waits_for_every_job_then_raises_the_first_in_order():
         background.join_all(jobs)
     assert done == ["slow"]  # the slow job had ended before the error came back
     assert background.join_all([background.Job(lambda: 1), background.Job(slow)]) == [1, "s"]
+
+
+def test_beside_runs_side_while_main_runs_and_raises_after_both():
+    seen = []
+
+    def side():
+        seen.append(threading.current_thread() is threading.main_thread())
+        time.sleep(0.2)
+        seen.append("side done")
+
+    assert background.beside(side, lambda: "main") == "main"
+    assert seen == [False, "side done"]  # side had ended before beside returned
+
+    def side_fails():
+        time.sleep(0.2)
+        raise ValueError("side")
+
+    with pytest.raises(ValueError, match="side"):
+        background.beside(side_fails, lambda: None)
+    with pytest.raises(ZeroDivisionError):  # main's error comes first
+        background.beside(side_fails, lambda: 1 / 0)

@@ -7,7 +7,7 @@ from __future__ import annotations
 import threading
 from typing import Any, Callable, Iterable, Optional
 
-__all__ = ["Job", "join_all"]
+__all__ = ["Job", "beside", "join_all"]
 
 
 class Job:
@@ -44,3 +44,15 @@ def join_all(jobs: Iterable[Job]) -> list:
     for job in jobs:
         job.wait()
     return [job.join() for job in jobs]
+
+
+def beside(side: Callable[[], Any], main: Callable[[], Any], name: Optional[str] = None) -> Any:
+    """``side()`` in a thread while ``main()`` runs here; ``main``'s result once both have ended, ``main``'s
+    error or else ``side``'s raised here."""
+    job = Job(side, name=name)
+    try:
+        out = main()
+    finally:
+        job.wait()
+    job.join()
+    return out

@@ -62,7 +62,8 @@ def evaluate(
     params, key = strong(params), jax.random.PRNGKey(seed)
     if warp_precompile and getattr(env, "impl", "jax") == "warp":
         t0 = time.time()
-        _beside(lambda: warp_kernels(env), lambda: fn.precompile(params, key))
+        background.beside(lambda: warp_kernels(env), lambda: fn.precompile(params, key),
+                          name="mjx_ctrl-warp-precompile")
         stats = fn(params, key)
         return dict(stats, eval_time_s=time.time() - t0)
     return fn(params, key)
@@ -74,17 +75,6 @@ def warp_kernels(env):
     from mjx_ctrl import mjwarp_precompile
 
     return mjwarp_precompile.precompile(env.mj_model, env.sys, env.warp_data)
-
-
-def _beside(side, main) -> None:
-    """``side()`` in a thread while ``main()`` runs here (both compile, neither runs the env); an error
-    of either is raised here once both have ended."""
-    job = background.Job(side, name="mjx_ctrl-warp-precompile")
-    try:
-        main()
-    finally:
-        job.wait()
-    job.join()
 
 
 def make_evaluator(env, make_policy, num_episodes: int, episode_length: int, deterministic: bool = True,
