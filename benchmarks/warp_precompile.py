@@ -10,7 +10,8 @@ default) or, with ``--no-group``, one load. Point ``WARP_CACHE_PATH`` at an empt
 compile; run again on the same folder for the cached load. It prints
 
 * ``env``: imports and the env's construction (s, from the interpreter's start); ``record`` (s), modules;
-* ``load wall`` (s), the per-load times summed (s) and the six slowest loads (s, module name);
+* ``load wall`` (s), the per-load times summed (s), how many loads found no binary in Warp's cache and
+  compiled, and the six slowest loads (s, module name);
 * ``first step``: the jitted reset and one env step, traced, compiled and run (s);
 * ``step``: ``--reps`` times the mean of ``--steps`` env steps of every world, zero actions (ms, env steps/s).
 
@@ -56,11 +57,12 @@ def main() -> None:
     t2 = time.time()
     print(f"env {t1 - T0:.1f} s  record {t2 - t1:.2f} s  modules {len(loads.items)}  device {loads.device}")
 
-    times = []
+    times, compiled = [], []
 
     def job(items):
         for it in items:
             s = time.time()
+            compiled.append(not mjwarp_precompile.cached(*it))
             wctx.Module.load(*it)
             times.append((time.time() - s, it[0].name))
 
@@ -71,7 +73,7 @@ def main() -> None:
     times.sort(reverse=True)
     top = ", ".join(f"{t:.1f} {n}" for t, n in times[:6])
     print(f"load wall {t3 - t2:.1f} s  summed {sum(t for t, _ in times):.1f} s  ({a.workers} threads, "
-          f"{len(jobs)} jobs)  slowest: {top}")
+          f"{len(jobs)} jobs, {sum(compiled)} compiled)  slowest: {top}")
 
     keys = jax.random.split(jax.random.PRNGKey(0), a.num_envs)
     reset, step = jax.jit(jax.vmap(env.reset)), jax.jit(jax.vmap(env.step))

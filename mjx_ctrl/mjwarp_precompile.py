@@ -29,7 +29,7 @@ from typing import Any, NamedTuple, Optional, Sequence
 
 import mujoco
 
-__all__ = ["MAX_WORKERS", "Loads", "Report", "functions_for", "load", "precompile", "record"]
+__all__ = ["MAX_WORKERS", "Loads", "Report", "cached", "functions_for", "load", "precompile", "record"]
 
 
 class Loads(NamedTuple):
@@ -40,11 +40,13 @@ class Loads(NamedTuple):
 
 
 class Report(NamedTuple):
-    """What :func:`load` did: ``modules`` loaded (compiled or read from Warp's cache) in ``seconds``."""
+    """What :func:`load` did: ``modules`` loaded in ``seconds`` by ``workers`` threads, of which ``compiled``
+    found no binary in Warp's kernel cache (the rest were read from it, or loaded already)."""
 
     modules: int
     seconds: float
     workers: int
+    compiled: int = 0
 
 
 def functions_for(m) -> tuple:
@@ -165,13 +167,30 @@ def load(loads: Loads, workers: Optional[int] = None) -> Report:
         raise ValueError(f"workers: expected at least 1, got {workers}")
 
     def group(items):
+        compiled = 0
         for it in items:
+            compiled += not cached(*it)
             wctx.Module.load(*it)
+        return compiled
 
     t = time.time()
     with concurrent.futures.ThreadPoolExecutor(n) as pool:
-        list(pool.map(group, _groups(loads.items)))
-    return Report(len(loads.items), time.time() - t, n)
+        compiled = sum(pool.map(group, _groups(loads.items)))
+    return Report(len(loads.items), time.time() - t, n, compiled)
+
+
+def cached(module, device, block_dim) -> bool:
+    """Whether a recorded load (``module``, ``device``, ``block_dim``) is loaded already or finds its binary in
+    Warp's kernel cache (``warp.config.kernel_cache_dir``), so that loading it compiles nothing."""
+    import warp
+    from warp._src import context as wctx
+
+    dev = wctx.runtime.get_device(device)
+    bd = block_dim if block_dim is not None else module.options["block_dim"]
+    if (dev.context, bd) in module.execs:
+        return True
+    folder = os.path.join(warp.config.kernel_cache_dir, module.get_module_identifier(bd))
+    return os.path.exists(os.path.join(folder, module._get_compile_output_name(dev, block_dim=bd)))
 
 
 def precompile(mj: mujoco.MjModel, m, d, functions: Optional[Sequence[str]] = None,

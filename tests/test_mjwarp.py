@@ -139,8 +139,9 @@ def test_precompile_loads_every_module_the_first_step_needs():
     """``mjwarp_precompile`` on the Panda + table + cube scene with an unusual constraint capacity (MuJoCo
     Warp specialises a solver kernel on it, so at least one module is new to this process): the recording
     finds the scene's modules and loads none of them; ``load`` then loads them in 2 threads (a module name's
-    loads in one, in turn); the first run of a jitted OSC_POSE + GRIP policy step (2 worlds, 2 substeps)
-    loads no module that was not loaded already (MJX's own FFI module aside, which its lowering loads)."""
+    loads in one, in turn) and counts those it compiled (not ``cached`` before; all are after); the first
+    run of a jitted OSC_POSE + GRIP policy step (2 worlds, 2 substeps) loads no module that was not loaded
+    already (MJX's own FFI module aside, which its lowering loads)."""
     import warp as wp
     from warp._src import context as wctx
 
@@ -164,9 +165,10 @@ def test_precompile_loads_every_module_the_first_step_needs():
     assert len(groups) == len(names) and all(len({it[0].name for it in g}) == 1 for g in groups)
     new = [it for it in loads.items if not is_loaded(*it)]
     assert new, "every module was loaded before: the check below would pass without the precompile"
+    to_compile = sum(not mjwarp_precompile.cached(*it) for it in loads.items)  # none in Warp's disk cache
     rep = mjwarp_precompile.load(loads, workers=2)
-    assert rep.modules == len(loads.items) and rep.workers == 2
-    assert all(is_loaded(*it) for it in loads.items)
+    assert rep.modules == len(loads.items) and rep.workers == 2 and rep.compiled == to_compile
+    assert all(is_loaded(*it) and mjwarp_precompile.cached(*it) for it in loads.items)
 
     def loaded():  # every (module, device, block_dim) this process has loaded (unique-module kernels too)
         return {(mod.name, k) for mod in list(wctx.user_modules.values()) for k in list(mod.execs)

@@ -237,7 +237,7 @@ def train(
         def warp_kernels_fn():
             rep = evaluation.warp_kernels(env)
             notes.append(f"MuJoCo Warp's kernels: {rep.modules} modules loaded in {rep.seconds:.1f} s "
-                         f"({rep.workers} threads)")
+                         f"({rep.workers} threads, {rep.compiled} compiled)")
 
         warp_kernels["warp"] = warp_kernels_fn
     common = dict(environment=env, episode_length=cfg["episode_length"], wrap_env_fn=envs.wrap_for_training,
