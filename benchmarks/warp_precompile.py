@@ -15,7 +15,14 @@ compile; run again on the same folder for the cached load. It prints
 * ``first step``: the jitted reset and one env step, traced, compiled and run (s);
 * ``step``: ``--reps`` times the mean of ``--steps`` env steps of every world, zero actions (ms, env steps/s).
 
-``--opt-level N`` sets ``warp.config.optimization_level`` (Warp's default: -O3 on CUDA, -O2 on CPUs).
+``--opt-level N`` sets ``warp.config.optimization_level`` (Warp's default: -O3 on CUDA, -O2 on CPUs);
+``--no-pch`` turns off Warp's precompiled headers (``warp.config.use_precompiled_headers``); ``--first-alone``
+loads the first job before the pool starts (tried to let NVRTC build its precompiled header once: no faster,
+so ``mjwarp_precompile.load`` does not). ``cpu`` after the load wall: the process's CPU time over the loads
+(s, all threads). ``--phases`` times each load's stages (Warp 1.18's internals, wrapped for the run), summed
+over loads with the slowest of each: waiting for and holding Warp's process-wide codegen lock (``hash``,
+``codegen``: generating the source, serial across threads), ``lto`` (libmathdx code of tile kernels, built
+inside the codegen), ``nvrtc`` (the CUDA compile, outside the lock) and ``load_cuda``.
 """
 
 from __future__ import annotations
@@ -35,6 +42,9 @@ def main() -> None:
     p.add_argument("--no-group", action="store_true", help="one job a load, not a module name's loads")
     p.add_argument("--num-envs", type=int, default=4096)
     p.add_argument("--opt-level", type=int, default=None)
+    p.add_argument("--no-pch", action="store_true", help="Warp's precompiled headers off")
+    p.add_argument("--first-alone", action="store_true", help="the first job alone before the pool")
+    p.add_argument("--phases", action="store_true", help="time the stages of each load")
     p.add_argument("--steps", type=int, default=20)
     p.add_argument("--reps", type=int, default=2)
     a = p.parse_args()
@@ -49,6 +59,8 @@ def main() -> None:
 
     if a.opt_level is not None:
         wp.config.optimization_level = a.opt_level
+    if a.no_pch:
+        wp.config.use_precompiled_headers = False
     wp.config.quiet = True
     cfg = config_lib.build_config(a.task, num_envs=a.num_envs, impl="warp")
     env = config_lib.make_env(cfg["task"], **cfg["env"])
@@ -57,6 +69,7 @@ def main() -> None:
     t2 = time.time()
     print(f"env {t1 - T0:.1f} s  record {t2 - t1:.2f} s  modules {len(loads.items)}  device {loads.device}")
 
+    phases = _time_phases() if a.phases else None
     times, compiled = [], []
 
     def job(items):
@@ -67,13 +80,23 @@ def main() -> None:
             times.append((time.time() - s, it[0].name))
 
     jobs = [[it] for it in loads.items] if a.no_group else mjwarp_precompile._groups(loads.items)
+    c0 = sum(os.times()[:2])
+    if a.first_alone:
+        job(jobs.pop(0))
+        print(f"  first job alone {time.time() - t2:.1f} s")
     with concurrent.futures.ThreadPoolExecutor(a.workers) as pool:
         list(pool.map(job, jobs))
     t3 = time.time()
+    cpu = sum(os.times()[:2]) - c0
     times.sort(reverse=True)
     top = ", ".join(f"{t:.1f} {n}" for t, n in times[:6])
-    print(f"load wall {t3 - t2:.1f} s  summed {sum(t for t, _ in times):.1f} s  ({a.workers} threads, "
+    print(f"load wall {t3 - t2:.1f} s  cpu {cpu:.1f} s  summed {sum(t for t, _ in times):.1f} s  ({a.workers} threads, "
           f"{len(jobs)} jobs, {sum(compiled)} compiled)  slowest: {top}")
+    if phases is not None:
+        for phase in ("lock wait", "hash", "codegen", "snapshot", "lto", "nvrtc", "load_cuda"):
+            got = sorted(((d, n) for ph, n, d in phases if ph == phase), reverse=True)
+            top = ", ".join(f"{d:.1f} {n[-40:]}" for d, n in got[:4])
+            print(f"  {phase:9s} {sum(d for d, _ in got):6.1f} s summed over {len(got):2d}  slowest: {top}")
 
     keys = jax.random.split(jax.random.PRNGKey(0), a.num_envs)
     reset, step = jax.jit(jax.vmap(env.reset)), jax.jit(jax.vmap(env.step))
@@ -90,6 +113,50 @@ def main() -> None:
         dt = (time.time() - s) / a.steps
         print(f"  step {dt * 1e3:.2f} ms = {a.num_envs / dt:,.0f} env steps/s")
     print(f"total {time.time() - T0:.1f} s")
+
+
+def _time_phases() -> list:
+    """Wrap Warp's load stages (warp-lang 1.18 internals) to record ``(phase, module name, seconds)``."""
+    import threading
+
+    from warp._src import build as wbuild
+    from warp._src import codegen as wcodegen
+    from warp._src import context as wctx
+
+    out, lock, local = [], wcodegen._codegen_lock, threading.local()
+    Module = wctx.Module
+
+    def locked(phase, inner):
+        def run(self, *args, **kwargs):
+            local.name = self.name  # the module a compile below it (lto, nvrtc) belongs to
+            t0 = time.perf_counter()
+            with lock:
+                t1 = time.perf_counter()
+                r = inner(self, *args, **kwargs)
+                t2 = time.perf_counter()
+            if t2 - t0 > 1e-3:
+                out.append(("lock wait", self.name, t1 - t0))
+                out.append((phase, self.name, t2 - t1))
+            return r
+        return run
+
+    for attr, phase in (("get_module_hash", "hash"), ("_run_codegen", "codegen"),
+                        ("_snapshot_deterministic_metadata", "snapshot")):
+        fn = getattr(Module, attr)
+        setattr(Module, attr, locked(phase, getattr(fn, "__wrapped__", fn)))
+
+    def timed(phase, inner):
+        def run(*args, **kwargs):
+            t0 = time.perf_counter()
+            r = inner(*args, **kwargs)
+            out.append((phase, getattr(local, "name", "?"), time.perf_counter() - t0))
+            return r
+        return run
+
+    wbuild.build_cuda = timed("nvrtc", wbuild.build_cuda)
+    wbuild.load_cuda = timed("load_cuda", wbuild.load_cuda)
+    wbuild._build_lto_base = timed("lto", wbuild._build_lto_base)
+    return out
 
 
 if __name__ == "__main__":
