@@ -22,7 +22,7 @@ so ``mjwarp_precompile.load`` does not). ``cpu`` after the load wall: the proces
 (s, all threads). ``--phases`` times each load's stages (Warp 1.18's internals, wrapped for the run), summed
 over loads with the slowest of each: waiting for and holding Warp's process-wide codegen lock (``hash``,
 ``codegen``: generating the source, serial across threads), ``lto`` (libmathdx code of tile kernels, built
-inside the codegen), ``nvrtc`` (the CUDA compile, outside the lock) and ``load_cuda``.
+inside the codegen), ``nvrtc`` (the CUDA compile, outside the lock), ``load_cuda``, and ``clang`` (a CPU device's compile).
 """
 
 from __future__ import annotations
@@ -93,7 +93,7 @@ def main() -> None:
     print(f"load wall {t3 - t2:.1f} s  cpu {cpu:.1f} s  summed {sum(t for t, _ in times):.1f} s  ({a.workers} threads, "
           f"{len(jobs)} jobs, {sum(compiled)} compiled)  slowest: {top}")
     if phases is not None:
-        for phase in ("lock wait", "hash", "codegen", "snapshot", "lto", "nvrtc", "load_cuda"):
+        for phase in ("lock wait", "hash", "codegen", "snapshot", "lto", "nvrtc", "load_cuda", "clang"):
             got = sorted(((d, n) for ph, n, d in phases if ph == phase), reverse=True)
             top = ", ".join(f"{d:.1f} {n[-40:]}" for d, n in got[:4])
             print(f"  {phase:9s} {sum(d for d, _ in got):6.1f} s summed over {len(got):2d}  slowest: {top}")
@@ -155,6 +155,7 @@ def _time_phases() -> list:
 
     wbuild.build_cuda = timed("nvrtc", wbuild.build_cuda)
     wbuild.load_cuda = timed("load_cuda", wbuild.load_cuda)
+    wbuild.build_cpu = timed("clang", wbuild.build_cpu)
     wbuild._build_lto_base = timed("lto", wbuild._build_lto_base)
     return out
 
