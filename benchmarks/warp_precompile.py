@@ -22,7 +22,8 @@ so ``mjwarp_precompile.load`` does not). ``cpu`` after the load wall: the proces
 (s, all threads). ``--phases`` times each load's stages (Warp 1.18's internals, wrapped for the run), summed
 over loads with the slowest of each: waiting for and holding Warp's process-wide codegen lock (``hash``,
 ``codegen``: generating the source, serial across threads), ``lto`` (libmathdx code of tile kernels, built
-inside the codegen), ``nvrtc`` (the CUDA compile, outside the lock), ``load_cuda``, and ``clang`` (a CPU device's compile).
+inside the codegen), ``nvrtc`` (the CUDA compile, outside the lock), ``load_cuda``, and ``clang`` (a CPU
+device's compile).
 """
 
 from __future__ import annotations
