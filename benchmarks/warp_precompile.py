@@ -17,7 +17,10 @@ compile; run again on the same folder for the cached load. It prints
 * ``step``: ``--reps`` times the mean of ``--steps`` env steps of every world, zero actions (ms, env steps/s);
   ``qpos after``: the mean (and mean magnitude) of every world's qpos after them, to compare variants.
 
-``--opt-level N`` sets ``warp.config.optimization_level`` (Warp's default: -O3 on CUDA, -O2 on CPUs);
+``--box-box ccd`` resolves box-box contacts by MuJoCo Warp's convex collider (its module ``ccd_kernel``)
+instead of the default primitive box-box (``mjx_ctrl.mjwarp.with_box_box``); ``--actions random`` times
+steps under uniform random actions (arms and fingers moving) instead of zeros (the arm holding its reset
+pose). ``--opt-level N`` sets ``warp.config.optimization_level`` (Warp's default: -O3 on CUDA, -O2 on CPUs);
 ``--no-pch`` turns off Warp's precompiled headers (``warp.config.use_precompiled_headers``); ``--first-alone``
 loads the first job before the pool starts (tried to let NVRTC build its precompiled header once: no faster,
 so ``mjwarp_precompile.load`` does not). ``cpu`` after the load wall: the process's CPU time over the loads
@@ -55,6 +58,10 @@ def main() -> None:
     p.add_argument("--m-dense-max", type=int, default=None,
                    help="MuJoCo Warp's largest M block factored by tile Cholesky (larger: sparse LDL)")
     p.add_argument("--solver", choices=("newton", "cg"), default=None, help="the constraint solver")
+    p.add_argument("--box-box", choices=("primitive", "ccd"), default=None,
+                   help="box-box contacts (mjx_ctrl.mjwarp.BOX_BOX; default primitive)")
+    p.add_argument("--actions", choices=("zero", "random"), default="zero",
+                   help="the timed steps' actions: zeros, or uniform in [-1, 1] (a new draw every step)")
     p.add_argument("--steps", type=int, default=20)
     p.add_argument("--reps", type=int, default=2)
     a = p.parse_args()
@@ -88,6 +95,8 @@ def main() -> None:
 
         mjx.put_model = put_model
     cfg = config_lib.build_config(a.task, num_envs=a.num_envs, impl="warp")
+    if a.box_box is not None:
+        cfg["env"]["box_box"] = a.box_box
     env = config_lib.make_env(cfg["task"], **cfg["env"])
     t1 = time.time()
     loads = mjwarp_precompile.record(env.mj_model, env.sys, env.warp_data)
@@ -133,19 +142,24 @@ def main() -> None:
     reset, step = jax.jit(jax.vmap(env.reset)), jax.jit(jax.vmap(env.step))
     state = reset(keys)
     act = jnp.zeros((a.num_envs, env.action_size))
+    acts = [act] * a.steps
+    if a.actions == "random":
+        acts = list(jax.random.uniform(jax.random.PRNGKey(1), (a.steps, a.num_envs, env.action_size),
+                                       minval=-1.0, maxval=1.0))
     state = step(state, act)
     jax.block_until_ready(state.obs)
     print(f"first step {time.time() - t3:.1f} s")
     for _ in range(a.reps):
         s = time.time()
-        for _ in range(a.steps):
+        for act in acts:
             state = step(state, act)
         jax.block_until_ready(state.obs)
         dt = (time.time() - s) / a.steps
         print(f"  step {dt * 1e3:.2f} ms = {a.num_envs / dt:,.0f} env steps/s")
     q = jnp.asarray(state.pipeline_state.data.qpos, jnp.float64 if jax.config.jax_enable_x64 else jnp.float32)
+    nacon = int(jnp.asarray(state.pipeline_state.data._impl.nacon).reshape(-1)[0])
     print(f"qpos after {1 + a.reps * a.steps} steps: mean {float(q.mean()):.6f}  "
-          f"mean |.| {float(jnp.abs(q).mean()):.6f}")
+          f"mean |.| {float(jnp.abs(q).mean()):.6f}  contacts {nacon} in {a.num_envs} worlds")
     print(f"total {time.time() - T0:.1f} s")
 
 

@@ -191,6 +191,8 @@ def _env_overrides(args):
         kw["substeps"] = args.substeps
     if args.reward is not None:
         kw["reward"] = args.reward
+    if getattr(args, "box_box", None) is not None:
+        kw["box_box"] = args.box_box
     return kw or None
 
 
@@ -361,6 +363,9 @@ def _parser() -> argparse.ArgumentParser:
     tr.add_argument("--no-warp-precompile", action="store_true",
                     help="MJX-Warp: let Warp compile its kernels one module after the other in the first step, "
                          "instead of all at once in parallel threads before it (mjx_ctrl.mjwarp_precompile)")
+    tr.add_argument("--box-box", default=None, choices=("primitive", "ccd"),
+                    help="MJX-Warp: box-box contacts by MuJoCo C's algorithm (primitive, the default) or by "
+                         "MuJoCo Warp's convex collider (ccd; its kernel compiles ~40 s on a GPU's first run)")
     tr.add_argument("--trainer", default="auto", choices=("auto", "jit", "brax"),
                     help="Brax's PPO as this package's jitted programs on one device (jit: shorter compiles) "
                          "or brax's ppo.train (several devices, --randomize); auto (default): jit where it runs")

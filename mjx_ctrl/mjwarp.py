@@ -38,8 +38,9 @@ from mujoco import mjx
 
 from mjx_ctrl import mjwarp_split
 
-__all__ = ["GRAPH_MODES", "STEP_MODES", "all_worlds_field", "dense_mass_matrix", "installed", "is_warp", "key_name",
-           "make_data", "prepare", "prepare_stepped", "finish", "put_model", "step_mode", "tree_where"]
+__all__ = ["BOX_BOX", "GRAPH_MODES", "STEP_MODES", "all_worlds_field", "dense_mass_matrix", "installed", "is_warp",
+           "key_name", "make_data", "prepare", "prepare_stepped", "finish", "put_model", "step_mode", "tree_where",
+           "with_box_box"]
 
 
 def installed() -> bool:
@@ -62,9 +63,45 @@ def is_warp(m) -> bool:
 
 GRAPH_MODES = ("none", "jax", "warp", "warp_staged", "warp_staged_ex")
 
+# Box-box contacts on Warp: "primitive", MuJoCo Warp's port of MuJoCo C's mjc_BoxBox (what MuJoCo C, and so
+# robosuite, runs for box-box pairs); "ccd", MuJoCo Warp's own default, its GJK / EPA convex collider.
+BOX_BOX = ("primitive", "ccd")
 
-def put_model(mj, device=None, solver_warnings: bool = False, graph_mode: Optional[str] = None) -> mjx.Model:
+
+def with_box_box(mj, box_box: str = "primitive"):
+    """``mj`` (a ``mujoco.MjModel``), or a copy of it, set for ``box_box`` (one of :data:`BOX_BOX`).
+
+    MuJoCo Warp resolves box-box pairs with its convex collider unless ``mjDSBL_NATIVECCD`` is set (the only
+    use MuJoCo Warp makes of that flag); ``"primitive"`` sets it, ``"ccd"`` clears it. MuJoCo C runs
+    ``mjc_BoxBox`` for box-box either way, so a copy set for ``"primitive"`` steps alike in MuJoCo C for a
+    scene without mesh, cylinder or ellipsoid pairs (for those, the flag selects libccd in MuJoCo C).
+    Measured (2-core CPU, Warp's CPU device, the Panda + table + cube scene, 18 states: the cube tilted into the
+    table and held off-centre between the pads): "primitive" gave MuJoCo C's contacts in every state (count,
+    depths and positions), "ccd" dropped 2 of a face's 4 in 5 of them (their mean 8-20 mm from MuJoCo's).
+    "primitive" also leaves out MuJoCo Warp's convex-collision module, the one a GPU's first run waits for
+    (README, "Physics backends").
+    """
+    from mujoco.mjx.third_party.mujoco_warp._src.types import DisableBit
+
+    if box_box not in BOX_BOX:
+        raise ValueError(f"box_box: must be one of {BOX_BOX}, got {box_box!r}")
+    bit, flags = int(DisableBit.NATIVECCD), int(mj.opt.disableflags)
+    want = flags | bit if box_box == "primitive" else flags & ~bit
+    if want == flags:
+        return mj
+    import copy
+
+    out = copy.deepcopy(mj)
+    out.opt.disableflags = want
+    return out
+
+
+def put_model(mj, device=None, solver_warnings: bool = False, graph_mode: Optional[str] = None,
+              box_box: str = "primitive") -> mjx.Model:
     """``mjx.put_model(mj, impl="warp")``, with a clear error where ``warp-lang`` is missing.
+
+    ``box_box`` (one of :data:`BOX_BOX`): how Warp resolves box-box contacts (:func:`with_box_box`);
+    pass the same to :func:`make_data`.
 
     MuJoCo Warp prints "solver/linesearch iterations limit reached" whenever a world's constraint solve
     uses all of ``opt.iterations`` / ``opt.ls_iterations``; MJX-JAX and MuJoCo C stop there silently, and
@@ -84,7 +121,7 @@ def put_model(mj, device=None, solver_warnings: bool = False, graph_mode: Option
         import warp
 
         kw["graph_mode"] = getattr(warp.JaxCallableGraphMode, graph_mode.upper())
-    m = mjx.put_model(mj, device=device, impl="warp", **kw)
+    m = mjx.put_model(with_box_box(mj, box_box), device=device, impl="warp", **kw)
     if not solver_warnings:
         from mujoco.mjx.third_party.mujoco_warp._src.types import OverflowType
 
@@ -95,7 +132,8 @@ def put_model(mj, device=None, solver_warnings: bool = False, graph_mode: Option
 
 
 def make_data(mj, worlds: int, contacts_per_world: Optional[int] = None,
-              constraints_per_world: Optional[int] = None, ccd_per_world: Optional[int] = None) -> mjx.Data:
+              constraints_per_world: Optional[int] = None, ccd_per_world: Optional[int] = None,
+              box_box: str = "primitive") -> mjx.Data:
     """``mjx.make_data`` of the ``mujoco.MjModel`` ``mj`` on Warp, with room for ``worlds`` batched worlds.
 
     MuJoCo Warp allocates contacts for all worlds together (``naconmax``) and constraint rows per world
@@ -105,11 +143,13 @@ def make_data(mj, worlds: int, contacts_per_world: Optional[int] = None,
     capacities for contact-rich scenes. The data is one world: ``jax.vmap`` a ``replace`` over it.
 
     ``ccd_per_world`` (``naccdmax / worlds``): pairs resolved by Warp's convex collider (GJK / EPA, e.g.
-    box-box) at once in one world; default: every such pair of the model (at least 1). Warp allocates
-    EPA scratch for ``naccdmax`` pairs on every call (~2 KB each: 2 GB at MJX's default, ``naconmax``,
-    for the Panda + cube at 32768 worlds; 0.5 GB with this default).
+    box-box with ``box_box="ccd"``) at once in one world; default: every such pair of the model (at least 1).
+    Warp allocates EPA scratch for ``naccdmax`` pairs on every call (~2 KB each: 2 GB at MJX's default,
+    ``naconmax``, for the Panda + cube at 32768 worlds with ``box_box="ccd"``; 0.5 GB with this default).
+    ``box_box``: as given to :func:`put_model`.
     """
     _require()
+    mj = with_box_box(mj, box_box)
     pairs = _collision_pairs(mj)
     if contacts_per_world is None:
         contacts_per_world = max(4, 4 * len(pairs))

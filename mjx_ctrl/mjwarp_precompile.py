@@ -120,6 +120,7 @@ def record(mj: mujoco.MjModel, m, d, functions: Optional[Sequence[str]] = None) 
     try:
         with scope:
             mw = mjw.put_model(mj)
+            mw.opt.disableflags = int(m.opt.disableflags)  # m's (mjwarp.put_model's box_box: NATIVECCD)
             for k, v in _fields(m.opt._impl).items():  # the options MJX hands MuJoCo Warp (its shim does alike)
                 if hasattr(mw.opt, k):
                     setattr(mw.opt, k, v)

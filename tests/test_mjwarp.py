@@ -281,6 +281,59 @@ def test_grasp_sensors_count_the_contacts_mujoco_finds():
 
 
 @needs_warp
+def test_box_box_contacts_on_warp_equal_mujocos():
+    """Warp's default box-box contacts (``box_box="primitive"``) at 20 states of the grasp-sensor scene
+    (the cube at the grip site between open and closing fingers, and tilted into the table): per geom pair,
+    MuJoCo C's contacts (count, depths, mean position; measured gaps 1.4e-7 m and 2.6e-7 m, float32; with
+    ``box_box="ccd"`` 9 pairs had another count and matching ones 2.2e-5 m / 1.7e-4 m). The default model
+    launches no convex-collider module, the ``"ccd"`` one does (recorded, not compiled)."""
+    from mjx_ctrl import mjwarp_precompile
+
+    mj, qs = _grasp_states()
+    key = mj.key(models.SCENE_KEYFRAME).id
+    c = mj.jnt_qposadr[mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_JOINT, models.CUBE_JOINT)]
+    rng = np.random.default_rng(1)
+    tilted = []
+    for _ in range(8):  # the resting cube turned 0.05-0.3 rad about a random axis, 0-4 mm into the table
+        q = mj.key_qpos[key].copy()
+        axis = rng.normal(size=3)
+        mujoco.mju_axisAngle2Quat(q[c + 3 : c + 7], axis / np.linalg.norm(axis), rng.uniform(0.05, 0.3))
+        q[c + 2] -= rng.uniform(0.0, 0.004)
+        tilted.append(q)
+    qs = np.concatenate([qs, tilted])
+    m, d0 = mjwarp.put_model(mj), mjwarp.make_data(mj, len(qs))
+    d = jax.jit(jax.vmap(lambda q: sim.prepare(m, d0.replace(qpos=q))))(jnp.asarray(qs, jnp.float32))
+    n = int(np.asarray(d._impl.nacon)[0])
+    world, geom, dist, pos = (np.asarray(x)[:n] for x in (d._impl.contact__worldid, d._impl.contact__geom,
+                                                           d._impl.contact__dist, d._impl.contact__pos))
+    dc, sizes = mujoco.MjData(mj), []
+    for w, q in enumerate(qs):
+        dc.qpos[:] = q
+        mujoco.mj_forward(mj, dc)
+        want, got = {}, {}
+        for k in dc.contact[: dc.ncon]:
+            want.setdefault(tuple(sorted((int(k.geom1), int(k.geom2)))), []).append((k.dist, np.array(k.pos)))
+        for i in np.nonzero(world == w)[0]:
+            got.setdefault(tuple(sorted(int(g) for g in geom[i])), []).append((dist[i], pos[i]))
+        assert set(got) == set(want), (w, sorted(got), sorted(want))
+        for pair, ref in want.items():
+            out = got[pair]
+            assert len(out) == len(ref), (w, pair, len(out), len(ref))
+            np.testing.assert_allclose(np.sort([x[0] for x in out]), np.sort([x[0] for x in ref]), atol=1e-6)
+            np.testing.assert_allclose(np.mean([x[1] for x in out], 0), np.mean([x[1] for x in ref], 0), atol=1e-6)
+            sizes.append(len(ref))
+    assert len(sizes) >= 30 and {2, 4} <= set(sizes), sizes  # face contacts of 4 points and clipped ones
+
+    def modules(box_box):
+        mw = mjwarp.put_model(mj, box_box=box_box)
+        return {it[0].name for it in mjwarp_precompile.record(mj, mw, mjwarp.make_data(mj, 1, box_box=box_box)).items}
+
+    assert not any("ccd" in n for n in modules("primitive")) and any("ccd" in n for n in modules("ccd"))
+    with pytest.raises(ValueError, match="box_box"):
+        mjwarp.put_model(mj, box_box="gjk")
+
+
+@needs_warp
 def test_pick_cube_grasp_on_warp_equals_jax():
     """``PickCube.grasping`` from the sensors on Warp data equals it from the contact list on MJX-JAX data
     at the same states (both fingers in the cube, one, none)."""
@@ -438,17 +491,18 @@ def test_tree_where_keeps_all_world_buffers():
 
 @needs_warp
 def test_make_data_capacities_per_scene():
-    # naccdmax: one convex-collider slot per pair Warp resolves by GJK / EPA (the cube scene's seven
-    # finger/cube box-box pairs), not MJX's default naconmax: Warp allocates EPA scratch for naccdmax
-    # pairs on every call.
+    # naccdmax: one convex-collider slot per pair Warp resolves by GJK / EPA (with box_box="ccd", the cube
+    # scene's seven box-box pairs; by default none, so the minimum of one), not MJX's default naconmax: Warp
+    # allocates EPA scratch for naccdmax pairs on every call.
     cube = models.panda_cube()
     d = mjwarp.make_data(cube, 16)
-    assert (d._impl.naconmax, d._impl.naccdmax, d._impl.njmax) == (16 * 32, 16 * 7, 154)
+    assert (d._impl.naconmax, d._impl.naccdmax, d._impl.njmax) == (16 * 32, 16, 154)
+    assert mjwarp.make_data(cube, 16, box_box="ccd")._impl.naccdmax == 16 * 7
     d = mjwarp.make_data(models.panda(), 16)  # no contact pair at all: the minimum of one slot per world
     assert (d._impl.naconmax, d._impl.naccdmax) == (16 * 4, 16)
     d = mjwarp.make_data(cube, 8, contacts_per_world=10, ccd_per_world=3, constraints_per_world=60)
     assert (d._impl.naconmax, d._impl.naccdmax, d._impl.njmax) == (80, 24, 60)
-    assert mjwarp.make_data(cube, 4, contacts_per_world=2)._impl.naccdmax == 8  # never above naconmax
+    assert mjwarp.make_data(cube, 4, contacts_per_world=2, box_box="ccd")._impl.naccdmax == 8  # <= naconmax
 
 
 @needs_warp

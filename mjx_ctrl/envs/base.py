@@ -209,6 +209,8 @@ class ControlledEnv(brax_base.Env):
       contacts_per_world, constraints_per_world: Warp only: capacities per world (default:
         :func:`mjx_ctrl.mjwarp.make_data`'s, from the scene's collision pairs and joint limits).
       graph_mode: Warp only: CUDA graph capture of the Warp calls (:func:`mjx_ctrl.mjwarp.put_model`).
+      box_box: Warp only: how box-box contacts are found (``mjx_ctrl.mjwarp.BOX_BOX``; None: ``"primitive"``,
+        MuJoCo C's algorithm; ``"ccd"``: MuJoCo Warp's convex collider; :func:`mjx_ctrl.mjwarp.with_box_box`).
     """
 
     def __init__(
@@ -227,6 +229,7 @@ class ControlledEnv(brax_base.Env):
         contacts_per_world: Optional[int] = None,
         constraints_per_world: Optional[int] = None,
         graph_mode: Optional[str] = None,
+        box_box: Optional[str] = None,
     ):
         if impl not in IMPLS:
             raise ValueError(f"impl: must be one of {IMPLS}, got {impl!r}")
@@ -250,11 +253,14 @@ class ControlledEnv(brax_base.Env):
             if worlds < 1:
                 raise ValueError(f"worlds: must be >= 1, got {worlds}")
             self.worlds = worlds
-            self.sys = ctrl_model(mjwarp.put_model(mj_model, graph_mode=graph_mode), n_gains)
-            self._data0 = mjwarp.make_data(mj_model, worlds, contacts_per_world, constraints_per_world)
+            box_box = "primitive" if box_box is None else box_box
+            self.sys = ctrl_model(mjwarp.put_model(mj_model, graph_mode=graph_mode, box_box=box_box), n_gains)
+            self._data0 = mjwarp.make_data(mj_model, worlds, contacts_per_world, constraints_per_world,
+                                           box_box=box_box)
         else:
             for name, v in (("worlds", worlds), ("contacts_per_world", contacts_per_world),
-                            ("constraints_per_world", constraints_per_world), ("graph_mode", graph_mode)):
+                            ("constraints_per_world", constraints_per_world), ("graph_mode", graph_mode),
+                            ("box_box", box_box)):
                 if v is not None:
                     raise ValueError(f"{name}: an option of impl='warp' only (impl is {impl!r})")
             self.worlds = None

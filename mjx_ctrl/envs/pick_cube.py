@@ -113,7 +113,7 @@ class PickCube(base.ControlledEnv):
       reward_scale: robosuite's ``reward_scale`` (rewards scaled by ``reward_scale / 2.25``); None: raw.
       reward: ``"robosuite"`` (Lift's staged reward) or ``"dense"`` (plus a lifting stage; module docstring).
       substeps: physics substeps (2 ms) per env step (default 25: 20 Hz).
-      impl, worlds, contacts_per_world, constraints_per_world, graph_mode: the physics backend and its options
+      impl, worlds, contacts_per_world, constraints_per_world, graph_mode, box_box: the physics backend and its options
         (:class:`~mjx_ctrl.envs.base.ControlledEnv`). On ``impl="warp"`` the scene gains four MuJoCo contact
         sensors (each finger geom with the cube, ``data="found"``) and :meth:`grasping` reads them: Warp's
         contact buffer holds every world's contacts, the sensors are per world. Same rule (dist < 0, the
@@ -135,6 +135,7 @@ class PickCube(base.ControlledEnv):
         contacts_per_world: Optional[int] = None,
         constraints_per_world: Optional[int] = None,
         graph_mode: Optional[str] = None,
+        box_box: Optional[str] = None,
     ):
         _check_reward(reward)  # here, not first at trace time
         mj = models.panda_cube() if impl != "warp" else grasp_sensor_scene()
@@ -146,7 +147,7 @@ class PickCube(base.ControlledEnv):
         grip = arm_lib.Arm.from_model(mj, site=None, joints=models.PANDA_GRIPPER_JOINTS)
         super().__init__(mj, arm=arm, controller=controller, controller_kwargs=kw, gripper=grip, substeps=substeps,
                          impl=impl, worlds=worlds, contacts_per_world=contacts_per_world,
-                         constraints_per_world=constraints_per_world, graph_mode=graph_mode)
+                         constraints_per_world=constraints_per_world, graph_mode=graph_mode, box_box=box_box)
         self.arm, self.grip = arm, grip
         self.cube_xy_range = float(cube_xy_range)
         self.init_noise = float(init_noise)

@@ -54,7 +54,7 @@ class Reach(base.ControlledEnv):
       init_noise: uniform joint noise at reset (rad).
       success_threshold: m; ori_threshold: rad.
       substeps: physics substeps (2 ms) per env step (default 25: 20 Hz).
-      impl, worlds, contacts_per_world, constraints_per_world, graph_mode: the physics backend and its options
+      impl, worlds, contacts_per_world, constraints_per_world, graph_mode, box_box: the physics backend and its options
         (:class:`~mjx_ctrl.envs.base.ControlledEnv`).
     """
 
@@ -79,6 +79,7 @@ class Reach(base.ControlledEnv):
         contacts_per_world: Optional[int] = None,
         constraints_per_world: Optional[int] = None,
         graph_mode: Optional[str] = None,
+        box_box: Optional[str] = None,
     ):
         self.robot = robots.get(robot)
         mj = self.robot.load()
@@ -88,7 +89,7 @@ class Reach(base.ControlledEnv):
         arm = self.robot.arm(mj)
         super().__init__(mj, arm=arm, controller=controller, controller_kwargs=kw, substeps=substeps, impl=impl,
                          worlds=worlds, contacts_per_world=contacts_per_world,
-                         constraints_per_world=constraints_per_world, graph_mode=graph_mode)
+                         constraints_per_world=constraints_per_world, graph_mode=graph_mode, box_box=box_box)
         self.arm = arm
         self.orientation = bool(orientation)
         lo, hi = _TARGET_BOX[robot]

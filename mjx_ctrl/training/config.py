@@ -196,7 +196,7 @@ def build_config(
     return cfg
 
 
-WARP_OPTIONS = ("worlds", "contacts_per_world", "constraints_per_world", "graph_mode")  # impl="warp" only
+WARP_OPTIONS = ("worlds", "contacts_per_world", "constraints_per_world", "graph_mode", "box_box")  # impl="warp" only
 
 
 def _fit_backend(cfg: Dict[str, Any], n_devices: int) -> None:
