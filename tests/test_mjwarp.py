@@ -114,12 +114,13 @@ def _loop(mj, impl, q0, actions, substeps):
 
 
 @needs_warp
-@pytest.mark.parametrize("scene, T, S, ee_tol, q_tol", [("panda", 100, 2, 1e-5, 1e-5), ("cube", 20, 5, 1e-5, 1e-3)])
+@pytest.mark.parametrize("scene, T, S, ee_tol, q_tol", [("panda", 100, 2, 1e-5, 1e-5), ("cube", 20, 5, 1e-5, 1e-5)])
 def test_closed_loop_on_warp_follows_jax(scene, T, S, ee_tol, q_tol):
     """OSC_POSE + GRIP closed loops from the same states and random actions (4 worlds, float32) on both
     backends: the Panda over 100 policy steps (2 substeps each), the Panda + table + cube scene over 20 (5
     substeps, the cube resting in contact). Measured (2-core CPU): largest end-effector gap 5.7e-4 mm /
-    4.8e-4 mm, largest qpos gap 7.2e-7 / 1.4e-4 (the cube's contact); tolerances ee_tol m, q_tol."""
+    4.2e-4 mm, largest qpos gap 7.2e-7 / 2.4e-7 (1.4e-4 with box_box="ccd": MuJoCo Warp's convex collider
+    puts the resting cube's contacts elsewhere); tolerances ee_tol m, q_tol."""
     mj = models.panda() if scene == "panda" else models.panda_cube()
     rng = np.random.default_rng(0)
     key = mj.qpos0 if scene == "panda" else mj.key_qpos[mj.key(models.SCENE_KEYFRAME).id]
