@@ -28,6 +28,7 @@ the mass matrix comes back in MuJoCo's compressed row format with a dense Jacobi
 from __future__ import annotations
 
 import contextlib
+import copy
 import warnings
 from typing import Optional
 
@@ -75,11 +76,12 @@ def with_box_box(mj, box_box: str = "primitive"):
     use MuJoCo Warp makes of that flag); ``"primitive"`` sets it, ``"ccd"`` clears it. MuJoCo C runs
     ``mjc_BoxBox`` for box-box either way, so a copy set for ``"primitive"`` steps alike in MuJoCo C for a
     scene without mesh, cylinder or ellipsoid pairs (for those, the flag selects libccd in MuJoCo C).
-    Measured (2-core CPU, Warp's CPU device, the Panda + table + cube scene, 18 states: the cube tilted into the
-    table and held off-centre between the pads): "primitive" gave MuJoCo C's contacts in every state (count,
-    depths and positions), "ccd" dropped 2 of a face's 4 in 5 of them (their mean 8-20 mm from MuJoCo's).
-    "primitive" also leaves out MuJoCo Warp's convex-collision module, the one a GPU's first run waits for
-    (README, "Physics backends").
+    Measured at 20 states of PickCube's Warp scene (the cube between open and closing fingers, and tilted
+    into the table; 2-core CPU, Warp's CPU device, float32): "primitive" gave MuJoCo C's contacts pair by pair
+    (count; depths within 1.4e-7 m, mean positions within 2.6e-7 m), "ccd" another count for 9 pairs (2 of a
+    face's 4 points) and depths 2.2e-5 m, mean positions 1.7e-4 m apart where the counts matched. "primitive"
+    also leaves out MuJoCo Warp's convex-collider module: on an H100, PickCube's kernels compiled in 21.6 s
+    instead of 45.5 s as a first run, and its env step took 5 % less (README, "Physics backends").
     """
     from mujoco.mjx.third_party.mujoco_warp._src.types import DisableBit
 
@@ -89,8 +91,6 @@ def with_box_box(mj, box_box: str = "primitive"):
     want = flags | bit if box_box == "primitive" else flags & ~bit
     if want == flags:
         return mj
-    import copy
-
     out = copy.deepcopy(mj)
     out.opt.disableflags = want
     return out
