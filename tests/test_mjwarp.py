@@ -382,7 +382,7 @@ def test_reach_through_brax_training_wrappers_on_warp_follows_jax():
 
 def test_train_config_sizes_warp_for_the_batch():
     """``build_config(impl="warp")``: the env's ``worlds`` is the largest per-device batch; randomization
-    is refused by name; impl="jax" drops Warp capacities."""
+    is refused by name; impl="jax" drops Warp capacities and options (``--box-box``)."""
     from mjx_ctrl import train
 
     cfg = train.build_config("reach_tiny", impl="warp", num_envs=32)
@@ -395,6 +395,14 @@ def test_train_config_sizes_warp_for_the_batch():
     back = train.build_config("reach_tiny", impl="jax", env_overrides={"worlds": 64})
     assert "worlds" not in back["env"] and back["env"]["impl"] == "jax"
     assert train.build_config("reach_tiny", impl="warp", env_overrides={"worlds": 1000})["env"]["worlds"] == 1000
+    # mjx-ctrl train --box-box reaches a Warp env's config and is dropped on impl="jax"
+    from mjx_ctrl import cli
+
+    args = cli._parser().parse_args(["train", "pick_cube", "--out", "runs/y", "--box-box", "ccd"])
+    over = cli._env_overrides(args)
+    assert over == {"box_box": "ccd"}
+    assert train.build_config("pick_cube", impl="warp", num_envs=8, env_overrides=over)["env"]["box_box"] == "ccd"
+    assert "box_box" not in train.build_config("pick_cube", impl="jax", env_overrides=over)["env"]
 
 
 @pytest.mark.parametrize("backend, installed, extra, expect", [
