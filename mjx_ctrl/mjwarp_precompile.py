@@ -2,9 +2,9 @@
 
 Warp compiles a module (one CUDA or CPU compile unit) the first time one of its kernels launches. Under
 MJX-Warp that happens inside the first execution of a jitted program, one module after the other: the
-Panda + table + cube scene launches 40 of them (33-35 s on a 2-core CPU with Warp's kernel cache empty,
-18 s with :func:`precompile` in 2 threads; on an H100 host, Reach's first PPO update came 95.5 s after
-``mjx-ctrl train`` started, 30.6 s with it).
+Panda + table + cube scene launched 40 of them with box-box by MuJoCo Warp's convex collider (33-35 s on a
+2-core CPU with Warp's kernel cache empty, 18 s with :func:`precompile` in 2 threads; on an H100 host, Reach's
+first PPO update came 95.5 s after ``mjx-ctrl train`` started, 30.6 s with it); 39 with the default box-box.
 :func:`record` finds the modules a scene's physics launches by running MuJoCo Warp's ``forward`` /
 ``step1`` / ``step2`` once on a one-world data with the model's options and constraint capacity, with
 module loading recorded instead of done, so no kernel runs.
