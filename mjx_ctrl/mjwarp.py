@@ -85,8 +85,7 @@ def with_box_box(mj, box_box: str = "primitive"):
     """
     from mujoco.mjx.third_party.mujoco_warp._src.types import DisableBit
 
-    if box_box not in BOX_BOX:
-        raise ValueError(f"box_box: must be one of {BOX_BOX}, got {box_box!r}")
+    _check_box_box(box_box)
     bit, flags = int(DisableBit.NATIVECCD), int(mj.opt.disableflags)
     want = flags | bit if box_box == "primitive" else flags & ~bit
     if want == flags:
@@ -94,6 +93,11 @@ def with_box_box(mj, box_box: str = "primitive"):
     out = copy.deepcopy(mj)
     out.opt.disableflags = want
     return out
+
+
+def _check_box_box(box_box: str) -> None:
+    if box_box not in BOX_BOX:
+        raise ValueError(f"box_box: must be one of {BOX_BOX}, got {box_box!r}")
 
 
 def put_model(mj, device=None, solver_warnings: bool = False, graph_mode: Optional[str] = None,
@@ -149,12 +153,12 @@ def make_data(mj, worlds: int, contacts_per_world: Optional[int] = None,
     ``box_box``: as given to :func:`put_model`.
     """
     _require()
-    mj = with_box_box(mj, box_box)
+    _check_box_box(box_box)  # it sizes naccdmax only: Warp's data does not read the model's disable flags
     pairs = _collision_pairs(mj)
     if contacts_per_world is None:
         contacts_per_world = max(4, 4 * len(pairs))
     if ccd_per_world is None:
-        ccd_per_world = max(1, sum(_convex(mj, g1, g2) for g1, g2 in pairs))
+        ccd_per_world = max(1, sum(_convex(mj, g1, g2, box_box) for g1, g2 in pairs))
     naconmax = int(worlds) * int(contacts_per_world)
     if constraints_per_world is None:
         nlim = int(np.sum(mj.jnt_limited)) + int(np.sum(mj.dof_frictionloss > 0))
@@ -174,14 +178,15 @@ def _collision_pairs(mj) -> list[tuple[int, int]]:
                                                                                       mj.pair_geom2)]
 
 
-def _convex(mj, g1: int, g2: int) -> bool:
-    """Whether MuJoCo Warp resolves the geom pair with its convex collider (its collision table)."""
+def _convex(mj, g1: int, g2: int, box_box: str) -> bool:
+    """Whether MuJoCo Warp resolves the geom pair with its convex collider (its collision table; box-box
+    pairs by ``box_box``, :func:`with_box_box`)."""
     from mujoco.mjx.third_party.mujoco_warp._src import collision_driver as cd
-    from mujoco.mjx.third_party.mujoco_warp._src.types import CollisionType, DisableBit, GeomType
+    from mujoco.mjx.third_party.mujoco_warp._src.types import CollisionType, GeomType
 
     t = tuple(sorted((int(mj.geom_type[g1]), int(mj.geom_type[g2]))))
     key = (GeomType(t[0]), GeomType(t[1]))
-    if key == (GeomType.BOX, GeomType.BOX) and mj.opt.disableflags & int(DisableBit.NATIVECCD):
+    if key == (GeomType.BOX, GeomType.BOX) and box_box == "primitive":
         return False
     return cd.MJ_COLLISION_TABLE.get(key) == CollisionType.CONVEX
 
