@@ -113,12 +113,11 @@ class PickCube(base.ControlledEnv):
       reward_scale: robosuite's ``reward_scale`` (rewards scaled by ``reward_scale / 2.25``); None: raw.
       reward: ``"robosuite"`` (Lift's staged reward) or ``"dense"`` (plus a lifting stage; module docstring).
       substeps: physics substeps (2 ms) per env step (default 25: 20 Hz).
-      impl, worlds, contacts_per_world, constraints_per_world, graph_mode, box_box: the physics backend and its
-        options
-        (:class:`~mjx_ctrl.envs.base.ControlledEnv`). On ``impl="warp"`` the scene gains four MuJoCo contact
-        sensors (each finger geom with the cube, ``data="found"``) and :meth:`grasping` reads them: Warp's
-        contact buffer holds every world's contacts, the sensors are per world. Same rule (dist < 0, the
-        scene's margins are 0), tested against the contact list.
+      impl, worlds, contacts_per_world, constraints_per_world, graph_mode, box_box: the physics backend and
+        its options (:class:`~mjx_ctrl.envs.base.ControlledEnv`). On ``impl="warp"`` the scene gains four
+        MuJoCo contact sensors (each finger geom with the cube, ``data="found"``) and :meth:`grasping` reads
+        them: Warp's contact buffer holds every world's contacts, the sensors are per world. Same rule
+        (dist < 0, the scene's margins are 0), tested against the contact list.
     """
 
     def __init__(

@@ -54,9 +54,8 @@ class Reach(base.ControlledEnv):
       init_noise: uniform joint noise at reset (rad).
       success_threshold: m; ori_threshold: rad.
       substeps: physics substeps (2 ms) per env step (default 25: 20 Hz).
-      impl, worlds, contacts_per_world, constraints_per_world, graph_mode, box_box: the physics backend and its
-        options
-        (:class:`~mjx_ctrl.envs.base.ControlledEnv`).
+      impl, worlds, contacts_per_world, constraints_per_world, graph_mode, box_box: the physics backend and
+        its options (:class:`~mjx_ctrl.envs.base.ControlledEnv`).
     """
 
     def __init__(
