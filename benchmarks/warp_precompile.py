@@ -31,8 +31,8 @@ the CG constraint solver (both tried for a first run's compile and not kept:
 matmuls and Cholesky factorisations of MuJoCo Warp's kernels from its own cooperative code instead of
 libmathdx's: ``all`` (``warp.config.enable_mathdx_gemm`` and ``enable_mathdx_solver`` off), ``gemm`` or
 ``solver`` (one of the two), ``mfactor`` or ``newton`` (both off, as module options, only in the modules of
-the mass matrix's factor and solve, or of the Newton solver's Hessian; ``NO_MATHDX_MODULES``; tried for a
-first run's compile: ``benchmarks/results/warp_mathdx_h200_1225``). ``--phases`` times each load's stages
+the mass matrix's factor and solve, or of the Newton solver's Hessian: ``mjwarp_precompile.without_mathdx``;
+tried for a first run's compile: ``benchmarks/results/warp_mathdx_h200_1225``). ``--phases`` times each load's stages
 (Warp 1.18's internals, wrapped for the run), summed over loads with the slowest of each: waiting for and
 holding Warp's process-wide codegen lock (``hash``, ``codegen``: generating the source, serial across threads),
 ``lto`` (libmathdx code of tile kernels, built inside the codegen), ``nvrtc`` (the CUDA compile, outside
@@ -49,9 +49,9 @@ import time
 
 T0 = time.time()
 
-# --no-mathdx mfactor / newton: the name prefixes of MuJoCo Warp's modules of the mass matrix's tile Cholesky
-# factor and solve (smooth's factor_m, solve_m, factor_solve_i) and of the Newton solver's Hessian
-NO_MATHDX_MODULES = {"mfactor": ("_tile_cholesky_",), "newton": ("_update_gradient_cholesky", "_update_gradient_JTDAJ")}
+# --no-mathdx mfactor / newton: mjx_ctrl.mjwarp_precompile.NO_MATHDX_MODULES's groups (the mass matrix's
+# tile Cholesky factor and solve, the Newton solver's Hessian)
+NO_MATHDX_GROUPS = {"mfactor": "mass_matrix", "newton": "newton"}
 
 
 def main() -> None:
@@ -67,7 +67,7 @@ def main() -> None:
     p.add_argument("--m-dense-max", type=int, default=None,
                    help="MuJoCo Warp's largest M block factored by tile Cholesky (larger: sparse LDL)")
     p.add_argument("--solver", choices=("newton", "cg"), default=None, help="the constraint solver")
-    p.add_argument("--no-mathdx", choices=("all", "gemm", "solver", *NO_MATHDX_MODULES), default=None,
+    p.add_argument("--no-mathdx", choices=("all", "gemm", "solver", *NO_MATHDX_GROUPS), default=None,
                    help="where tile matmuls and Cholesky come from Warp's own code, not libmathdx's")
     p.add_argument("--box-box", choices=("primitive", "ccd"), default=None,
                    help="box-box contacts (mjx_ctrl.mjwarp.BOX_BOX; default primitive)")
@@ -115,10 +115,8 @@ def main() -> None:
     env = config_lib.make_env(cfg["task"], **cfg["env"])
     t1 = time.time()
     loads = mjwarp_precompile.record(env.mj_model, env.sys, env.warp_data)
-    if a.no_mathdx in NO_MATHDX_MODULES:
-        for mod, _, _ in loads.items:
-            if mod.name.startswith(NO_MATHDX_MODULES[a.no_mathdx]):
-                mod.options["enable_mathdx_gemm"] = mod.options["enable_mathdx_solver"] = False
+    if a.no_mathdx in NO_MATHDX_GROUPS:
+        mjwarp_precompile.without_mathdx(loads, NO_MATHDX_GROUPS[a.no_mathdx])
     t2 = time.time()
     print(f"env {t1 - T0:.1f} s  record {t2 - t1:.2f} s  modules {len(loads.items)}  device {loads.device}")
 

@@ -243,7 +243,17 @@ def _train_config(args, train):
     return cfg
 
 
+def _no_mathdx_without_precompile(args, cmd: str) -> bool:
+    if args.warp_no_mathdx and args.no_warp_precompile:
+        print(f"mjx-ctrl {cmd}: --warp-no-mathdx needs the precompile (drop --no-warp-precompile): it changes "
+              "the modules the precompile records", file=sys.stderr)
+        return True
+    return False
+
+
 def _train(args) -> int:
+    if _no_mathdx_without_precompile(args, "train"):
+        return 2
     if args.fast_compile:
         _fast_compile()
     _gpu_compile(args)
@@ -271,7 +281,7 @@ def _train(args) -> int:
     limit = args.time_limit * 60.0 if args.time_limit else None
     result = train.train(cfg["preset"], args.out, config=cfg, video=not args.no_video, time_limit_s=limit,
                          resume=args.resume, overlap_compile=not args.serial_compile, trainer=args.trainer,
-                         warp_precompile=not args.no_warp_precompile)
+                         warp_precompile=not args.no_warp_precompile, warp_no_mathdx=args.warp_no_mathdx)
     final = result.history[-1] if result.history else {}
     print(f"done in {result.train_time:.1f} s: return {final.get('eval/episode_reward', float('nan')):.3f}, "
           f"success rate {final.get('eval/episode_solved', float('nan')):.1%}; saved to {args.out}")
@@ -281,6 +291,8 @@ def _train(args) -> int:
 
 
 def _evaluate(args) -> int:
+    if _no_mathdx_without_precompile(args, "evaluate"):
+        return 2
     if args.fast_compile:
         _fast_compile()
     _gpu_compile(args)
@@ -292,7 +304,8 @@ def _evaluate(args) -> int:
     with progress.Status(f"evaluating {args.dir}: compiling and running {args.episodes or 'the preset'} episodes"):
         stats = train.evaluate(args.dir, num_episodes=args.episodes, seed=args.seed,
                                deterministic=not args.stochastic, devices=args.devices,
-                               warp_precompile=not args.no_warp_precompile)
+                               warp_precompile=not args.no_warp_precompile,
+                               warp_no_mathdx=args.warp_no_mathdx)
     print(f"{args.dir}: success rate {stats['success_rate']:.1%} (at the last step {stats['final_success_rate']:.1%}),"
           f" return {stats['return_mean']:.3f} ± {stats['return_std']:.3f} over {stats['episodes']} episodes")
     if args.json:
@@ -309,6 +322,10 @@ def _gpu_args(p) -> None:
     p.add_argument("--triton-gemm", action="store_true",
                    help="GPU: keep XLA's Triton matmul kernels (autotuned at compile time; default: cuBLAS's, "
                         "shorter compiles at the same training speed)")
+    p.add_argument("--warp-no-mathdx", nargs="+", default=(), metavar="GROUP", choices=("mass_matrix", "newton"),
+                   help="MJX-Warp on a GPU: build these groups of MuJoCo Warp's kernels without libmathdx, a "
+                        "shorter compile where Warp's cache lacks them, slower steps (mass_matrix: ~6 s and "
+                        "1.5%%; newton: ~3 s and 6.7%%; mjx_ctrl.mjwarp_precompile.NO_MATHDX_MODULES)")
 
 
 def _cache_args(p) -> None:

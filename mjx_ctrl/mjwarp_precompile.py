@@ -11,7 +11,8 @@ module loading recorded instead of done, so no kernel runs.
 :func:`load` then loads them in a thread pool (Warp's compiler, NVRTC or LLVM, runs outside Python's
 GIL): each is compiled, or read from Warp's kernel cache, and the program's launches find it loaded; a
 module name's loads run in one thread, one after the other (:func:`_groups`).
-:func:`precompile` is the two in one call.
+:func:`precompile` is the two in one call; :func:`without_mathdx` has Warp build chosen modules without
+libmathdx, a shorter first compile for slower steps (:data:`NO_MATHDX_MODULES`).
 
 Call it before the program first runs and not while one runs: two threads loading the same module would
 both compile it. ``mjx_ctrl.train`` does so for a Warp env, in a thread beside XLA's compiles.
@@ -29,7 +30,8 @@ from typing import Any, NamedTuple, Optional, Sequence
 
 import mujoco
 
-__all__ = ["MAX_WORKERS", "Loads", "Report", "cached", "functions_for", "load", "precompile", "record"]
+__all__ = ["MAX_WORKERS", "NO_MATHDX_MODULES", "Loads", "Report", "cached", "functions_for", "load", "precompile",
+           "record", "without_mathdx"]
 
 
 class Loads(NamedTuple):
@@ -194,13 +196,50 @@ def cached(module, device, block_dim) -> bool:
     return os.path.exists(os.path.join(folder, module._get_compile_output_name(dev, block_dim=bd)))
 
 
+# MuJoCo Warp's modules whose tile matmuls and Cholesky factorisations Warp can build from its own cooperative
+# code instead of libmathdx's (cuBLASDx / cuSolverDx), by the name prefixes of their modules: ``mass_matrix``,
+# the tile Cholesky factor and solve of M (smooth's factor_m, solve_m, factor_solve_i); ``newton``, the Newton
+# solver's Hessian. A first run's libmathdx builds are most of Warp's serial code generation (PickCube, 4,096
+# worlds, an H200 host, Warp's and CUDA's caches empty: the kernels 17.3 s without the mass matrix's against
+# 23.6 s, every env step 1.5 % slower; without the solver's 20.5 s and 6.7 % slower;
+# benchmarks/results/warp_mathdx_h200_1225).
+NO_MATHDX_MODULES = {"mass_matrix": ("_tile_cholesky_",),
+                     "newton": ("_update_gradient_cholesky", "_update_gradient_JTDAJ")}
+
+
+def _prefixes(groups, field: str = "groups") -> tuple:
+    groups = (groups,) if isinstance(groups, str) else tuple(groups)
+    bad = [g for g in groups if g not in NO_MATHDX_MODULES]
+    if bad:
+        raise ValueError(f"{field}: unknown {bad}; expected some of {sorted(NO_MATHDX_MODULES)}")
+    return tuple(p for g in groups for p in NO_MATHDX_MODULES[g])
+
+
+def without_mathdx(loads: Loads, groups: Sequence[str]) -> int:
+    """Have Warp build the modules of ``loads`` in ``groups`` (keys of :data:`NO_MATHDX_MODULES`) without
+    libmathdx: their ``enable_mathdx_gemm`` / ``enable_mathdx_solver`` module options off, so they hash anew
+    and are compiled (or read from Warp's cache) as such, in this process, by :func:`load` or a lazy launch
+    (call it before either). Returns how many modules changed. ValueError naming ``groups`` for an unknown group."""
+    prefixes = _prefixes(groups)
+    changed = {}
+    for mod, _, _ in loads.items:
+        if prefixes and mod.name.startswith(prefixes):
+            mod.options["enable_mathdx_gemm"] = mod.options["enable_mathdx_solver"] = False
+            mod.mark_modified()  # hashed anew on its next load (a module loaded already keeps its code)
+            changed[id(mod)] = mod
+    return len(changed)
+
+
 def precompile(mj: mujoco.MjModel, m, d, functions: Optional[Sequence[str]] = None,
-               workers: Optional[int] = None) -> Report:
-    """:func:`record` then :func:`load`: compile the kernels ``m`` / ``d``'s physics will launch, in parallel."""
-    return load(record(mj, m, d, functions), workers)
+               workers: Optional[int] = None, no_mathdx: Sequence[str] = ()) -> Report:
+    """:func:`record` then :func:`load`: compile the kernels ``m`` / ``d``'s physics will launch, in parallel;
+    the modules of the ``no_mathdx`` groups without libmathdx (:func:`without_mathdx`)."""
+    _prefixes(no_mathdx, "no_mathdx")  # a bad group fails before the recording
+    loads = record(mj, m, d, functions)
+    without_mathdx(loads, no_mathdx)
+    return load(loads, workers)
 
 
 def _fields(x) -> dict[str, Any]:
     names = getattr(type(x), "__dataclass_fields__", None) or getattr(x, "__dict__", {})
     return {k: getattr(x, k) for k in names}
-

@@ -190,6 +190,42 @@ def test_precompile_loads_every_module_the_first_step_needs():
 
 
 @needs_warp
+def test_without_mathdx_rehashes_only_its_groups_modules():
+    """``mjwarp_precompile.without_mathdx`` on the Panda's recorded loads: ``mass_matrix`` changes the tile
+    Cholesky modules of M (their libmathdx options off, their identifiers new) and no other module; an
+    unknown group, or the option without the precompile, is a ValueError naming the field. The options are
+    put back afterwards (MuJoCo Warp's modules are shared by the process)."""
+    from mjx_ctrl import mjwarp_precompile, train
+
+    mj = models.panda()
+    m, d0 = mjwarp.put_model(mj), mjwarp.make_data(mj, 2)
+    loads = mjwarp_precompile.record(mj, m, d0)
+    ident = {id(mod): mod.get_module_identifier(bd) for mod, _, bd in loads.items}
+    mods = {id(mod): mod for mod, _, _ in loads.items}
+    saved = {k: (mod.options["enable_mathdx_gemm"], mod.options["enable_mathdx_solver"]) for k, mod in mods.items()}
+    try:
+        n = mjwarp_precompile.without_mathdx(loads, ["mass_matrix"])
+        hit = {id(mod) for mod, _, _ in loads.items if mod.name.startswith("_tile_cholesky_")}
+        assert n == len(hit) >= 1, (n, sorted(mod.name for mod in mods.values()))
+        for mod, _, bd in loads.items:
+            off = mod.options["enable_mathdx_gemm"] is False and mod.options["enable_mathdx_solver"] is False
+            assert off == (id(mod) in hit), mod.name
+            assert (mod.get_module_identifier(bd) != ident[id(mod)]) == (id(mod) in hit), mod.name
+        assert mjwarp_precompile.without_mathdx(loads, ()) == 0
+    finally:
+        for k, mod in mods.items():
+            mod.options["enable_mathdx_gemm"], mod.options["enable_mathdx_solver"] = saved[k]
+            mod.mark_modified()
+    assert all(mod.get_module_identifier(bd) == ident[id(mod)] for mod, _, bd in loads.items)
+    with pytest.raises(ValueError, match="groups: unknown"):
+        mjwarp_precompile.without_mathdx(loads, ["gemm"])
+    with pytest.raises(ValueError, match="no_mathdx: unknown"):
+        mjwarp_precompile.precompile(mj, m, d0, no_mathdx="solver")
+    with pytest.raises(ValueError, match="warp_no_mathdx"):
+        train.train("reach_tiny", impl="warp", warp_precompile=False, warp_no_mathdx=["mass_matrix"])
+
+
+@needs_warp
 def test_split_step_follows_forward_then_step():
     """The default Warp substep (MuJoCo Warp's step1 / step2, smooth dynamics and solve once) and
     ``mjwarp.step_mode("forward")`` (mjx.forward + mjx.step, twice) give the same closed loop: Panda + table
@@ -445,7 +481,8 @@ def test_a_warp_run_loads_on_jax_where_warp_is_missing(tmp_path, monkeypatch):
 def test_evaluate_on_warp_precompiles_beside_the_eval_compile(tmp_path, monkeypatch):
     """``train.evaluate`` of a Warp run compiles MuJoCo Warp's kernels (mjwarp_precompile, the real one) in
     another thread while XLA compiles the evaluation, then runs it; its error reaches the caller;
-    ``warp_precompile=False`` skips it."""
+    ``warp_precompile=False`` skips it; ``warp_no_mathdx`` reaches it and changes the mass matrix's modules
+    (their options put back afterwards: the process shares MuJoCo Warp's modules)."""
     import threading
 
     from mjx_ctrl import mjwarp_precompile, train
@@ -463,15 +500,27 @@ def test_evaluate_on_warp_precompiles_beside_the_eval_compile(tmp_path, monkeypa
     calls, real = [], mjwarp_precompile.precompile
 
     def spy(mj, m, d, *args, **kwargs):
-        calls.append((threading.current_thread() is threading.main_thread(), int(d._impl.njmax)))
+        calls.append((threading.current_thread() is threading.main_thread(), int(d._impl.njmax),
+                      tuple(kwargs.get("no_mathdx", ()))))
         return real(mj, m, d, *args, **kwargs)
 
     monkeypatch.setattr(mjwarp_precompile, "precompile", spy)
     stats = train.evaluate(str(tmp_path), num_episodes=2, episode_length=2)
-    assert calls == [(False, int(env.warp_data._impl.njmax))], calls
+    assert calls == [(False, int(env.warp_data._impl.njmax), ())], calls
     assert stats["episodes"] == 2 and np.isfinite(stats["return_mean"]) and stats["eval_time_s"] > 0
     train.evaluate(str(tmp_path), num_episodes=2, episode_length=2, warp_precompile=False)
     assert len(calls) == 1
+    loads = mjwarp_precompile.record(env.mj_model, env.sys, env.warp_data)
+    chol = [mod for mod, _, _ in loads.items if mod.name.startswith("_tile_cholesky_")]
+    assert chol and all(mod.options["enable_mathdx_solver"] is None for mod in chol)
+    try:
+        stats = train.evaluate(str(tmp_path), num_episodes=2, episode_length=2, warp_no_mathdx=["mass_matrix"])
+        assert calls[1][2] == ("mass_matrix",) and np.isfinite(stats["return_mean"]), calls
+        assert all(mod.options["enable_mathdx_solver"] is False for mod in chol)
+    finally:
+        for mod in chol:
+            mod.options["enable_mathdx_gemm"] = mod.options["enable_mathdx_solver"] = None
+            mod.mark_modified()
 
     def broken(*args, **kwargs):
         raise RuntimeError("kernel compile failed")

@@ -7,7 +7,7 @@ Success rate = ``eval/episode_solved``: the fraction of eval episodes with at le
 from __future__ import annotations
 
 import time
-from typing import Any, Dict, Optional
+from typing import Any, Dict, Optional, Sequence
 
 import jax
 import jax.numpy as jnp
@@ -38,6 +38,7 @@ def evaluate(
     episode_length: Optional[int] = None,
     devices: Optional[int] = None,
     warp_precompile: bool = True,
+    warp_no_mathdx: Sequence[str] = (),
 ) -> Dict[str, float]:
     """Success rate and return of a policy: ``run`` is a run directory or a
     :class:`~mjx_ctrl.training.runs.TrainResult`.
@@ -49,8 +50,10 @@ def evaluate(
     ``devices``: the episodes are split over this many local devices (default all; ``num_episodes`` must be a
     multiple of it). ``warp_precompile``: on an MJX-Warp env, MuJoCo Warp's kernels compile in parallel
     threads while XLA compiles the evaluation (:mod:`mjx_ctrl.mjwarp_precompile`), not one after the other
-    in its first run.
+    in its first run; ``warp_no_mathdx``: its groups of modules built without libmathdx
+    (:func:`mjx_ctrl.mjwarp_precompile.without_mathdx`; ValueError without the precompile).
     """
+    check_no_mathdx(warp_precompile, warp_no_mathdx)
     if isinstance(run, runs.TrainResult):
         env, cfg, params, make_policy = run.env, run.config, run.params, run.make_policy
     else:
@@ -62,19 +65,27 @@ def evaluate(
     params, key = strong(params), jax.random.PRNGKey(seed)
     if warp_precompile and getattr(env, "impl", "jax") == "warp":
         t0 = time.time()
-        background.beside(lambda: warp_kernels(env), lambda: fn.precompile(params, key),
+        background.beside(lambda: warp_kernels(env, warp_no_mathdx), lambda: fn.precompile(params, key),
                           name="mjx_ctrl-warp-precompile")
         stats = fn(params, key)
         return dict(stats, eval_time_s=time.time() - t0)
     return fn(params, key)
 
 
-def warp_kernels(env):
-    """MuJoCo Warp's kernels of an MJX-Warp ``env`` compiled in parallel threads
-    (:func:`mjx_ctrl.mjwarp_precompile.precompile`); its ``Report``."""
+def warp_kernels(env, no_mathdx: Sequence[str] = ()):
+    """MuJoCo Warp's kernels of an MJX-Warp ``env`` compiled in parallel threads, the ``no_mathdx`` groups
+    without libmathdx (:func:`mjx_ctrl.mjwarp_precompile.precompile`); its ``Report``."""
     from mjx_ctrl import mjwarp_precompile
 
-    return mjwarp_precompile.precompile(env.mj_model, env.sys, env.warp_data)
+    return mjwarp_precompile.precompile(env.mj_model, env.sys, env.warp_data, no_mathdx=no_mathdx)
+
+
+def check_no_mathdx(warp_precompile: bool, warp_no_mathdx: Sequence[str]) -> None:
+    """ValueError naming ``warp_no_mathdx`` if it names groups the run would not apply: the module options
+    are set on the modules the precompile records (:mod:`mjx_ctrl.mjwarp_precompile`)."""
+    if warp_no_mathdx and not warp_precompile:
+        raise ValueError(f"warp_no_mathdx: {list(warp_no_mathdx)} needs warp_precompile=True (the precompile "
+                         "finds the modules it changes)")
 
 
 def make_evaluator(env, make_policy, num_episodes: int, episode_length: int, deterministic: bool = True,

@@ -10,7 +10,7 @@ module installs the stand-in from :mod:`mjx_ctrl.envs._brax_compat` only when ja
 from __future__ import annotations
 
 import time
-from typing import Any, Callable, Dict, Optional
+from typing import Any, Callable, Dict, Optional, Sequence
 
 import jax
 import numpy as np
@@ -85,6 +85,7 @@ def train(
     overlap_compile: bool = True,
     trainer: str = "auto",
     warp_precompile: bool = True,
+    warp_no_mathdx: Sequence[str] = (),
     **config_kwargs,
 ) -> runs.TrainResult:
     """Trains PPO on a task preset (``"reach"``, ``"reach_tiny"``, ``"pick_cube"``, ``"press"``).
@@ -124,8 +125,11 @@ def train(
 
     ``warp_precompile``: on an MJX-Warp env, compile MuJoCo Warp's kernels in parallel before the env first
     runs (:mod:`mjx_ctrl.mjwarp_precompile`; in a thread beside XLA's compiles with the jit trainer, before
-    Brax's), instead of one module after the other inside the first step.
+    Brax's), instead of one module after the other inside the first step; ``warp_no_mathdx``: its groups of
+    modules built without libmathdx, a shorter first compile for slower steps
+    (:func:`mjx_ctrl.mjwarp_precompile.without_mathdx`; ValueError without the precompile).
     """
+    evaluation.check_no_mathdx(warp_precompile, warp_no_mathdx)
     cfg = config if config is not None else config_lib.build_config(task_or_preset, **config_kwargs)
     devices = config_lib.local_devices(cfg.get("devices"))
     config_lib.check_devices(cfg, len(devices))
@@ -247,7 +251,7 @@ def train(
     warp_kernels = {}
     if warp_precompile and getattr(env, "impl", "jax") == "warp":
         def warp_kernels_fn():
-            rep = evaluation.warp_kernels(env)
+            rep = evaluation.warp_kernels(env, warp_no_mathdx)
             notes.append(f"MuJoCo Warp's kernels: {rep.modules} modules loaded in {rep.seconds:.1f} s "
                          f"({rep.workers} threads, {rep.compiled} compiled)")
             shown = status.get("s")
