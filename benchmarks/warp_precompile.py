@@ -32,11 +32,11 @@ matmuls and Cholesky factorisations of MuJoCo Warp's kernels from its own cooper
 libmathdx's: ``all`` (``warp.config.enable_mathdx_gemm`` and ``enable_mathdx_solver`` off), ``gemm`` or
 ``solver`` (one of the two), ``mfactor`` or ``newton`` (both off, as module options, only in the modules of
 the mass matrix's factor and solve, or of the Newton solver's Hessian: ``mjwarp_precompile.without_mathdx``;
-tried for a first run's compile: ``benchmarks/results/warp_mathdx_h200_1225``). ``--phases`` times each load's stages
-(Warp 1.18's internals, wrapped for the run), summed over loads with the slowest of each: waiting for and
-holding Warp's process-wide codegen lock (``hash``, ``codegen``: generating the source, serial across threads),
-``lto`` (libmathdx code of tile kernels, built inside the codegen), ``nvrtc`` (the CUDA compile, outside
-the lock), ``load_cuda``, and ``clang`` (a CPU device's compile).
+tried for a first run's compile: ``benchmarks/results/warp_mathdx_h200_1225``). ``--phases`` times each
+load's stages (Warp 1.18's internals, wrapped for the run), summed over loads with the slowest of each:
+waiting for and holding Warp's process-wide codegen lock (``hash``, ``codegen``: generating the source,
+serial across threads), ``lto`` (libmathdx code of tile kernels, built inside the codegen), ``nvrtc`` (the
+CUDA compile, outside the lock), ``load_cuda``, and ``clang`` (a CPU device's compile).
 """
 
 from __future__ import annotations

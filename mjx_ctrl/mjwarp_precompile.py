@@ -30,8 +30,8 @@ from typing import Any, NamedTuple, Optional, Sequence
 
 import mujoco
 
-__all__ = ["MAX_WORKERS", "NO_MATHDX_MODULES", "Loads", "Report", "cached", "functions_for", "load", "precompile",
-           "record", "without_mathdx"]
+__all__ = ["MAX_WORKERS", "NO_MATHDX_MODULES", "Loads", "Report", "cached", "functions_for", "load",
+           "no_mathdx_prefixes", "precompile", "record", "without_mathdx"]
 
 
 class Loads(NamedTuple):
@@ -207,7 +207,9 @@ NO_MATHDX_MODULES = {"mass_matrix": ("_tile_cholesky_",),
                      "newton": ("_update_gradient_cholesky", "_update_gradient_JTDAJ")}
 
 
-def _prefixes(groups, field: str = "groups") -> tuple:
+def no_mathdx_prefixes(groups: Sequence[str], field: str = "groups") -> tuple:
+    """The module-name prefixes of ``groups`` (keys of :data:`NO_MATHDX_MODULES`, or one key); ValueError
+    naming ``field`` for an unknown group."""
     groups = (groups,) if isinstance(groups, str) else tuple(groups)
     bad = [g for g in groups if g not in NO_MATHDX_MODULES]
     if bad:
@@ -219,8 +221,9 @@ def without_mathdx(loads: Loads, groups: Sequence[str]) -> int:
     """Have Warp build the modules of ``loads`` in ``groups`` (keys of :data:`NO_MATHDX_MODULES`) without
     libmathdx: their ``enable_mathdx_gemm`` / ``enable_mathdx_solver`` module options off, so they hash anew
     and are compiled (or read from Warp's cache) as such, in this process, by :func:`load` or a lazy launch
-    (call it before either). Returns how many modules changed. ValueError naming ``groups`` for an unknown group."""
-    prefixes = _prefixes(groups)
+    (call it before either). Returns how many modules changed; ValueError naming ``groups`` for an unknown
+    group."""
+    prefixes = no_mathdx_prefixes(groups)
     changed = {}
     for mod, _, _ in loads.items:
         if prefixes and mod.name.startswith(prefixes):
@@ -234,7 +237,7 @@ def precompile(mj: mujoco.MjModel, m, d, functions: Optional[Sequence[str]] = No
                workers: Optional[int] = None, no_mathdx: Sequence[str] = ()) -> Report:
     """:func:`record` then :func:`load`: compile the kernels ``m`` / ``d``'s physics will launch, in parallel;
     the modules of the ``no_mathdx`` groups without libmathdx (:func:`without_mathdx`)."""
-    _prefixes(no_mathdx, "no_mathdx")  # a bad group fails before the recording
+    no_mathdx_prefixes(no_mathdx, "no_mathdx")  # a bad group fails before the recording
     loads = record(mj, m, d, functions)
     without_mathdx(loads, no_mathdx)
     return load(loads, workers)

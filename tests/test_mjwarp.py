@@ -221,8 +221,10 @@ def test_without_mathdx_rehashes_only_its_groups_modules():
         mjwarp_precompile.without_mathdx(loads, ["gemm"])
     with pytest.raises(ValueError, match="no_mathdx: unknown"):
         mjwarp_precompile.precompile(mj, m, d0, no_mathdx="solver")
-    with pytest.raises(ValueError, match="warp_no_mathdx"):
+    with pytest.raises(ValueError, match="warp_no_mathdx.*needs warp_precompile"):
         train.train("reach_tiny", impl="warp", warp_precompile=False, warp_no_mathdx=["mass_matrix"])
+    with pytest.raises(ValueError, match="warp_no_mathdx: unknown"):
+        train.evaluate("no-such-run", warp_no_mathdx=["gemm"])
 
 
 @needs_warp

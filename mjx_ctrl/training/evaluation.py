@@ -82,7 +82,10 @@ def warp_kernels(env, no_mathdx: Sequence[str] = ()):
 
 def check_no_mathdx(warp_precompile: bool, warp_no_mathdx: Sequence[str]) -> None:
     """ValueError naming ``warp_no_mathdx`` if it names groups the run would not apply: the module options
-    are set on the modules the precompile records (:mod:`mjx_ctrl.mjwarp_precompile`)."""
+    are set on the modules the precompile records (:mod:`mjx_ctrl.mjwarp_precompile`), or unknown groups."""
+    from mjx_ctrl import mjwarp_precompile
+
+    mjwarp_precompile.no_mathdx_prefixes(warp_no_mathdx, "warp_no_mathdx")
     if warp_no_mathdx and not warp_precompile:
         raise ValueError(f"warp_no_mathdx: {list(warp_no_mathdx)} needs warp_precompile=True (the precompile "
                          "finds the modules it changes)")
